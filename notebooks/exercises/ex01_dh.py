@@ -1,0 +1,36 @@
+"""Exercise 01 — Denavit–Hartenberg transforms (notebook 01).
+
+Fill in the two functions, then run ``scara grade`` (or ``scara grade -k ex01``).
+Use only numpy here; the robot's numbers are in ``scara.ScaraParameters()`` and its DH table in
+``ScaraParameters().dh_table()``.
+"""
+
+import numpy as np
+
+
+def dh_transform(alpha: float, L: float, D: float, phi: float) -> np.ndarray:
+    """Return the DH transform ``A = Rz(phi) · Tz(D) · Tx(L) · Rx(alpha)``.
+
+    Parameters
+    ----------
+    alpha : float [rad]; L : float [m]; D : float [m]; phi : float [rad]
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+    """
+    raise NotImplementedError("ex01_dh.dh_transform")
+
+
+def total_transform(q: np.ndarray) -> np.ndarray:
+    """Return ``T_0_7 = A_1 · … · A_7`` of the course robot for ``q = [phi0, phi1, phi2, phi4, h3]``.
+
+    Parameters
+    ----------
+    q : ndarray, shape (5,), [rad, rad, rad, rad, m]
+
+    Returns
+    -------
+    ndarray, shape (4, 4): the TCP pose in frame 0 [m]
+    """
+    raise NotImplementedError("ex01_dh.total_transform")

@@ -1,0 +1,108 @@
+"""``scara demo``: the course report on the built-in robot, section by section.
+
+Each course topic contributes one module ``scara/report/sNN_<topic>.py`` with a function
+``section(ctx: DemoContext) -> Section``; the demo runs them in file-name order, so adding a
+topic touches no other file. The report is ``<out>/report.md`` with figures in
+``<out>/figures/``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from scara.output import prepare_output_dir, safe_child
+
+
+@dataclass
+class Section:
+    """One report section: a title, Markdown body and the figure files it references."""
+
+    title: str
+    markdown: str
+    figures: list[Path] = field(default_factory=list)
+
+
+@dataclass
+class DemoContext:
+    """What a section gets: the robot, where to put figures, and whether to be quick."""
+
+    robot: object
+    out_dir: Path
+    fast: bool = False
+
+    def figure_path(self, name: str) -> Path:
+        """Return ``<out>/figures/<name>`` (inside the output folder, parent created)."""
+        return safe_child(self.out_dir, f"figures/{name}")
+
+    def save_figure(self, fig, name: str) -> str:
+        """Save a matplotlib figure as ``figures/<name>`` and return its relative path."""
+        import matplotlib.pyplot as plt
+
+        path = self.figure_path(name)
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        return f"figures/{name}"
+
+
+def section_modules() -> list[str]:
+    """Return the report section module names in order."""
+    import scara.report as pkg
+
+    return sorted(f"scara.report.{m.name}" for m in pkgutil.iter_modules(pkg.__path__) if m.name.startswith("s"))
+
+
+def markdown_table(header: list[str], rows: list[list]) -> str:
+    """Return a Markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def run_demo(out_dir, viewer: bool = True, fast: bool = False, force: bool = False, only=None) -> Path:
+    """Write the course report into ``out_dir`` and return the path of ``report.md``.
+
+    With ``viewer=True`` the robot is shown in MeshCat afterwards (see :mod:`scara.viewer`).
+    A section that fails is reported in the report (with its traceback) and makes the command
+    exit non-zero, instead of hiding the error.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from scara.robot import load_robot
+
+    out = prepare_output_dir(out_dir, force=force, purpose="scara demo")
+    ctx = DemoContext(robot=load_robot(), out_dir=out, fast=fast)
+    parts = [
+        "# SCARA workbench — course report\n",
+        "Every number below is computed by the `scara` package from `robots/scara.urdf` "
+        "(generated from the DH table of spec/scara.md).\n",
+    ]
+    failures = []
+    for name in section_modules():
+        if only and not any(o in name for o in only):
+            continue
+        t0 = time.perf_counter()
+        print(f"[demo] {name.rsplit('.', 1)[-1]} ...", flush=True)
+        try:
+            sec = importlib.import_module(name).section(ctx)
+            parts.append(f"## {sec.title}\n\n{sec.markdown.strip()}\n")
+        except Exception:  # a broken section must not hide the others, but must fail the run
+            failures.append(name)
+            parts.append(f"## {name} FAILED\n\n```\n{traceback.format_exc()}\n```\n")
+        print(f"[demo]   done in {time.perf_counter() - t0:.1f} s", flush=True)
+    report = out / "report.md"
+    report.write_text("\n".join(parts))
+    print(f"[demo] report written to {report}")
+    if failures:
+        raise RuntimeError(f"report sections failed: {', '.join(failures)} (see {report})")
+    if viewer:
+        from scara.viewer import show_demo
+
+        show_demo(ctx.robot, interactive=sys.stdin.isatty(), out_dir=out)
+    return report

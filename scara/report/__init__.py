@@ -1,0 +1,1 @@
+"""Report sections of ``scara demo``, one module per course topic (``sNN_<topic>.py``)."""

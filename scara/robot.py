@@ -1,0 +1,248 @@
+"""The course robot as a Pinocchio model built from its URDF: kinematics and dynamics wrappers.
+
+``Robot`` holds Pinocchio's ``model``/``data`` and the collision/visual geometry models. The
+URDF comes from the DH table (``scara.urdf``); this class never types a number of its own.
+
+Frames: the world frame of the model is DH frame 0 (on the floor, z up); ``tcp`` is DH frame 7.
+
+Examples
+--------
+>>> import numpy as np
+>>> robot = load_robot()
+>>> robot.joint_names
+('phi0', 'phi1', 'phi2', 'phi4', 'h3')
+>>> np.round(robot.fk([0, 0, 0, 0, 1.1])[:3, 3], 9).tolist()
+[0.9, 0.0, -0.04]
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from scara.description import ScaraParameters
+from scara.urdf import SCARA_URDF_PATH, scara_urdf
+from scara.validation import as_joint_batch, as_joint_vector
+
+
+class Robot:
+    """Pinocchio model of a serial robot loaded from URDF, with the course's conventions.
+
+    Parameters
+    ----------
+    urdf_text : str
+        The URDF document.
+    params : ScaraParameters or None
+        The parameter object the URDF was generated from (``None`` for a foreign URDF).
+    tcp_frame : str
+        Name of the tool frame.
+    source : str
+        Where the URDF came from (path or ``"<generated>"``), for messages.
+    """
+
+    def __init__(
+        self,
+        urdf_text: str,
+        params: ScaraParameters | None = None,
+        tcp_frame: str = "tcp",
+        source: str = "<string>",
+        package_dirs=None,
+    ):
+        self.urdf_text = urdf_text
+        self.params = params
+        self.source = source
+        self.model = pin.buildModelFromXML(urdf_text)
+        dirs = [] if package_dirs is None else [str(d) for d in package_dirs]
+        self.collision_model = pin.buildGeomFromUrdfString(
+            self.model, urdf_text, pin.GeometryType.COLLISION, package_dirs=dirs
+        )
+        self.visual_model = pin.buildGeomFromUrdfString(
+            self.model, urdf_text, pin.GeometryType.VISUAL, package_dirs=dirs
+        )
+        self.data = self.model.createData()
+        if params is not None:
+            self.model.gravity.linear = np.array([0.0, 0.0, -params.gravity])
+        if not self.model.existFrame(tcp_frame):
+            raise ValueError(f"URDF {source} has no frame named {tcp_frame!r}")
+        self.tcp_frame = tcp_frame
+        self.tcp_frame_id = self.model.getFrameId(tcp_frame)
+        self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
+        self.nq = self.model.nq
+        self.lower = np.array(self.model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(self.model.upperPositionLimit, dtype=float)
+        self.velocity_limit = np.array(self.model.velocityLimit, dtype=float)
+        self.effort_limit = np.array(self.model.effortLimit, dtype=float)
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def from_params(cls, params: ScaraParameters | None = None) -> Robot:
+        """Build the robot from a parameter object (URDF generated in memory)."""
+        p = params or ScaraParameters()
+        return cls(scara_urdf(p), params=p, source="<generated>")
+
+    def __repr__(self) -> str:
+        return f"Robot({self.model.name!r}, joints={list(self.joint_names)}, source={self.source!r})"
+
+    def _q(self, q, name="q") -> np.ndarray:
+        return as_joint_vector(q, name=name, n=self.nq)
+
+    # ----------------------------------------------------------------- kinematics
+    def within_limits(self, q, tol: float = 0.0) -> bool:
+        """Return True if every joint of ``q`` lies in ``[lower - tol, upper + tol]``."""
+        q = self._q(q)
+        return bool(np.all(q >= self.lower - tol) and np.all(q <= self.upper + tol))
+
+    def limit_violations(self, q, tol: float = 0.0) -> list[str]:
+        """Return human-readable descriptions of the joints of ``q`` outside their limits."""
+        q = self._q(q)
+        out = []
+        for i, name in enumerate(self.joint_names):
+            if not (self.lower[i] - tol <= q[i] <= self.upper[i] + tol):
+                out.append(f"{name}={q[i]:.6g} outside [{self.lower[i]:.6g}, {self.upper[i]:.6g}]")
+        return out
+
+    def frame_placement(self, q, frame: str) -> np.ndarray:
+        """Return ``T_0_frame`` for a named frame, shape (4, 4)."""
+        q = self._q(q)
+        if not self.model.existFrame(frame):
+            raise ValueError(f"frame must be one of {[f.name for f in self.model.frames]}, got {frame!r}")
+        fid = self.model.getFrameId(frame)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[fid].homogeneous.copy()
+
+    def fk(self, q) -> np.ndarray:
+        """Return ``T_0_tcp`` (the TCP pose in frame 0) from Pinocchio, shape (4, 4), [m].
+
+        ``q`` : shape (5,), ``[rad, rad, rad, rad, m]``. Values outside the joint limits are
+        allowed (use :meth:`within_limits`).
+        """
+        q = self._q(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tcp_frame_id].homogeneous.copy()
+
+    def fk_batch(self, qs) -> np.ndarray:
+        """Return TCP poses for a batch of configurations, shape (m, 4, 4)."""
+        qs, _ = as_joint_batch(qs, n=self.nq)
+        return np.stack([self.fk(q) for q in qs])
+
+    def jacobian(self, q) -> np.ndarray:
+        """Return the geometric Jacobian at the TCP, shape (6, nq), rows ``[v; ω]``.
+
+        Reference frame: Pinocchio's ``LOCAL_WORLD_ALIGNED`` (origin at the TCP, axes of frame 0),
+        so ``v`` is the TCP's linear velocity in frame 0 [m/s per joint unit] and ``ω`` the
+        angular velocity [rad/s per joint unit].
+        """
+        q = self._q(q)
+        return pin.computeFrameJacobian(self.model, self.data, q, self.tcp_frame_id, pin.LOCAL_WORLD_ALIGNED).copy()
+
+    def joint_torques_from_wrench(self, q, wrench_tcp) -> np.ndarray:
+        """Return the static joint torques that balance a wrench applied *by* the TCP.
+
+        ``wrench_tcp = [fx, fy, fz, mx, my, mz]`` in the TCP frame [N, N·m]; result ``τ = Jᵀ w_0``
+        with ``w_0`` the wrench rotated into frame 0, shape (nq,), ``[N·m, …, N]``.
+        """
+        q = self._q(q)
+        w = as_joint_vector(wrench_tcp, name="wrench_tcp", n=6)
+        R = self.fk(q)[:3, :3]
+        w0 = np.concatenate([R @ w[:3], R @ w[3:]])
+        return self.jacobian(q).T @ w0
+
+    # ----------------------------------------------------------------- dynamics (Pinocchio)
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """Return joint torques ``τ = M(q) a + C(q, v) v + g(q)`` by RNEA, shape (nq,)."""
+        return pin.rnea(self.model, self.data, self._q(q), self._q(v, "v"), self._q(a, "a")).copy()
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Return the joint-space inertia matrix ``M(q)`` by CRBA (full symmetric), shape (nq, nq)."""
+        M = pin.crba(self.model, self.data, self._q(q)).copy()
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """Return Pinocchio's Coriolis matrix ``C(q, v)`` (``Ṁ − 2C`` skew), shape (nq, nq)."""
+        return pin.computeCoriolisMatrix(self.model, self.data, self._q(q), self._q(v, "v")).copy()
+
+    def gravity_torques(self, q) -> np.ndarray:
+        """Return the gravity torques ``g(q)``, shape (nq,) [N·m, …, N]."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """Return joint accelerations ``a = M⁻¹(τ − C v − g)`` by ABA, shape (nq,)."""
+        return pin.aba(self.model, self.data, self._q(q), self._q(v, "v"), self._q(tau, "tau")).copy()
+
+    def kinetic_energy(self, q, v) -> float:
+        """Return the kinetic energy ``½ vᵀ M(q) v`` [J]."""
+        return float(pin.computeKineticEnergy(self.model, self.data, self._q(q), self._q(v, "v")))
+
+    def potential_energy(self, q) -> float:
+        """Return the gravitational potential energy [J] (zero at the height of frame 0)."""
+        return float(pin.computePotentialEnergy(self.model, self.data, self._q(q)))
+
+    # ----------------------------------------------------------------- variants
+    def with_payload(self, mass: float, com_tcp=(0.0, 0.0, 0.0), inertia=None) -> Robot:
+        """Return a copy with a payload rigidly attached at the TCP.
+
+        ``mass`` [kg] (negative removes mass, e.g. a modelled tool that is not there);
+        ``com_tcp`` : shape (3,), payload COM in the TCP frame [m]; ``inertia`` : shape (3, 3)
+        about the payload COM in the TCP frame [kg·m²] (default: point mass).
+        """
+        mass = float(mass)
+        if not np.isfinite(mass):
+            raise ValueError(f"mass must be finite, got {mass!r}")
+        com = as_joint_vector(com_tcp, name="com_tcp", n=3)
+        I = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+        if I.shape != (3, 3) or not np.all(np.isfinite(I)):
+            raise ValueError(f"inertia must be a finite (3, 3) array, got shape {I.shape}")
+        new = Robot(self.urdf_text, params=self.params, tcp_frame=self.tcp_frame, source=self.source + " + payload")
+        frame = new.model.frames[new.tcp_frame_id]
+        jid = frame.parentJoint
+        payload = pin.Inertia(mass, com, I)
+        new.model.inertias[jid] = new.model.inertias[jid] + frame.placement.act(payload)
+        new.data = new.model.createData()
+        new.payload = (mass, com, I)
+        return new
+
+    def thermally_expanded(self, delta_T: float, alpha: float = 12.5e-6) -> Robot:
+        """Return the robot with every fixed length scaled by ``exp(alpha · delta_T)``.
+
+        ``delta_T`` [K], ``alpha`` [1/K]. The URDF is regenerated in memory from the scaled
+        parameters; joint values keep their meaning (the stroke ``h3`` is a joint value).
+        """
+        if self.params is None:
+            raise ValueError("thermally_expanded needs a robot built from ScaraParameters")
+        for name, val in (("delta_T", delta_T), ("alpha", alpha)):
+            if not np.isfinite(float(val)):
+                raise ValueError(f"{name} must be finite, got {val!r}")
+        if not (-200.0 <= float(delta_T) <= 500.0):
+            raise ValueError(f"delta_T must be within [-200, 500] K, got {delta_T!r}")
+        factor = float(np.exp(float(alpha) * float(delta_T)))
+        return Robot.from_params(self.params.scaled_lengths(factor))
+
+    def with_params(self, **changes) -> Robot:
+        """Return the robot rebuilt from a copy of its parameters with ``changes`` applied."""
+        if self.params is None:
+            raise ValueError("with_params needs a robot built from ScaraParameters")
+        return Robot.from_params(replace(self.params, **changes))
+
+    # ----------------------------------------------------------------- course tasks (delegated)
+    def ik(self, T, tol: float = 1e-9) -> list[np.ndarray]:
+        """Return every closed-form IK solution for TCP pose ``T`` within the limits (see scara.ik)."""
+        from scara.ik import inverse_kinematics
+
+        return inverse_kinematics(self, T, tol=tol)
+
+
+def load_robot(urdf_path: str | Path | None = None) -> Robot:
+    """Return the course robot loaded from ``robots/scara.urdf`` (or another URDF path).
+
+    The default URDF's parameters are :class:`ScaraParameters` defaults; for another path
+    ``Robot.params`` is ``None`` unless the file equals the generated course URDF.
+    """
+    path = Path(urdf_path) if urdf_path is not None else SCARA_URDF_PATH
+    if not path.is_file():
+        raise ValueError(f"urdf_path {str(path)!r} does not exist (regenerate the course URDF with `scara urdf`)")
+    text = path.read_text()
+    params = ScaraParameters() if text == scara_urdf() else None
+    return Robot(text, params=params, source=str(path), package_dirs=[path.parent])
