@@ -1,0 +1,527 @@
+"""Jerk-limited point-to-point motion (course task 9): the seven-phase profile, synchronised PTP, Ruckig.
+
+The seven phases of a rest-to-rest move over a distance ``D > 0`` with limits ``v_max, a_max, j_max``::
+
+    phase      1        2          3        4        5        6          7
+    jerk     +j_max     0        -j_max     0      -j_max     0        +j_max
+    meaning  jerk up  const. acc  jerk down cruise  jerk down const. dec jerk up
+
+Every profile of this module is fixed by its *peak velocity* ``v`` (``0 < v <= v_max``):
+the jerk phases last ``t_j = min(a_max/j_max, sqrt(v/j_max))`` (so the peak acceleration is
+``a_p = j_max·t_j``), the constant-acceleration phases ``t_a = v/a_p - t_j`` and the cruise
+``t_v = D/v - (2·t_j + t_a)``. The case analysis of the course follows:
+
+* the minimum-time peak velocity is ``v_max`` if the move is long enough to cruise, otherwise the
+  velocity at which ``t_v = 0``;
+* ``a_max`` is reached (``t_a > 0``) only if that peak velocity exceeds ``a_max²/j_max``.
+
+Case names (:attr:`Profile.case`): ``"both_limits_reached"`` (a_max and v_max reached),
+``"a_max_not_reached"`` (v_max reached, a_max not), ``"v_max_not_reached"`` (a_max reached,
+v_max not), ``"no_limit_reached"`` (neither) and ``"zero_distance"``.
+
+Synchronisation ("stretch to a longer duration keeping the limits"): of the many profiles of a
+given duration ``T`` we pick the family above with a *reduced peak velocity* ``v < v_max`` and
+unchanged ``a_max``, ``j_max`` (same family as Ruckig's time synchronisation for rest-to-rest
+moves). The duration ``T(v) = D/v + v/a_max + a_max/j_max`` (if ``v >= a_max²/j_max``) or
+``T(v) = D/v + 2·sqrt(v/j_max)`` (otherwise) decreases strictly with ``v`` wherever the cruise
+exists, so every ``T`` at or above the minimum has exactly one ``v``: the quadratic root in the
+first branch, the small root of a cubic in ``sqrt(v)`` in the second. A stretched profile
+therefore cruises below ``v_max`` and its case reads ``"v_max_not_reached"`` or ``"no_limit_reached"``.
+
+Examples
+--------
+>>> p = seven_phase_profile(0.5, v_max=2.0, a_max=5.0, j_max=50.0)
+>>> p.case, round(p.duration, 6)
+('v_max_not_reached', 0.740312)
+>>> [round(float(t), 6) for t in p.durations]
+[0.1, 0.170156, 0.1, 0.0, 0.1, 0.170156, 0.1]
+>>> s, v, a, j = p.sample([0.0, p.duration / 2, 10.0])
+>>> s.round(6).tolist(), float(a[2])
+([0.0, 0.25, 0.5], 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara.description import JOINT_NAMES, JOINT_UNITS, N_JOINTS, ScaraParameters
+from scara.validation import as_joint_vector
+
+CASE_BOTH_LIMITS_REACHED = "both_limits_reached"
+CASE_A_MAX_NOT_REACHED = "a_max_not_reached"
+CASE_V_MAX_NOT_REACHED = "v_max_not_reached"
+CASE_NO_LIMIT_REACHED = "no_limit_reached"
+CASE_ZERO_DISTANCE = "zero_distance"
+CASES = (
+    CASE_BOTH_LIMITS_REACHED,
+    CASE_A_MAX_NOT_REACHED,
+    CASE_V_MAX_NOT_REACHED,
+    CASE_NO_LIMIT_REACHED,
+    CASE_ZERO_DISTANCE,
+)
+
+#: Relative tolerance for "limit reached" and for a requested duration below the minimum by rounding only.
+_REL_TOL = 1e-12
+
+
+def _positive(value, name: str, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float if finite and > 0 (>= 0), else raise ``ValueError`` naming ``name``."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a number, got {value!r}") from exc
+    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be finite and {bound}, got {value!r}")
+    return x
+
+
+class Profile:
+    """A seven-phase jerk profile of one axis, starting at rest at ``s = 0``.
+
+    Attributes
+    ----------
+    durations : ndarray, shape (7,), [s]
+        Phase durations.
+    jerks : ndarray, shape (7,), [unit/s³]
+        Constant jerk of each phase (signs include the direction of motion).
+    duration : float, [s]
+        Total duration (sum of ``durations``).
+    distance : float, [unit]
+        Signed distance travelled (the end position relative to the start).
+    case : str
+        One of :data:`CASES` (see the module docstring).
+    v_max, a_max, j_max : float
+        The limits the profile was planned with.
+    peak_velocity, peak_acceleration : float
+        Largest ``|v|`` and ``|a|`` along the profile.
+    boundaries : ndarray, shape (8,), [s]
+        Start times of the phases and the end time (``boundaries[0] = 0``).
+    """
+
+    def __init__(self, durations, jerks, distance: float, v_max: float, a_max: float, j_max: float, case: str):
+        self.durations = np.asarray(durations, dtype=float)
+        self.jerks = np.asarray(jerks, dtype=float)
+        self.distance = float(distance)
+        self.v_max, self.a_max, self.j_max = float(v_max), float(a_max), float(j_max)
+        self.case = case
+        # boundary states by exact integration of the piecewise-constant jerk (pure Python: fast)
+        t = s = v = a = 0.0
+        ts, ss, vs, as_ = [0.0], [0.0], [0.0], [0.0]
+        peak_v = peak_a = 0.0
+        for dt, j in zip(durations, jerks):
+            dt, j = float(dt), float(j)
+            s += dt * (v + dt * (a / 2 + dt * j / 6))
+            v += dt * (a + dt * j / 2)
+            a += dt * j
+            t += dt
+            ts.append(t)
+            ss.append(s)
+            vs.append(v)
+            as_.append(a)
+            peak_v, peak_a = max(peak_v, abs(v)), max(peak_a, abs(a))
+        self.duration = t
+        self.boundaries = np.array(ts)
+        self._state = np.array([ss, vs, as_])
+        self.peak_velocity, self.peak_acceleration = peak_v, peak_a
+
+    def __repr__(self) -> str:
+        return (
+            f"Profile(distance={self.distance:.6g}, duration={self.duration:.6g} s, case={self.case!r}, "
+            f"durations={np.round(self.durations, 6).tolist()})"
+        )
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Return position, velocity, acceleration and jerk at times ``t``.
+
+        Parameters
+        ----------
+        t : float or array_like, [s]
+            Times from the start of the move. Before 0 the axis is at rest at 0, after
+            :attr:`duration` at rest at :attr:`distance`.
+
+        Returns
+        -------
+        s, v, a, j : ndarrays of the shape of ``t``, [unit, unit/s, unit/s², unit/s³]
+        """
+        t = np.asarray(t, dtype=float)
+        if np.isnan(t).any():
+            raise ValueError("t must not contain NaN")
+        k = np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, 6)
+        dt = t - self.boundaries[k]
+        j = self.jerks[k]
+        s0, v0, a0 = self._state[0, k], self._state[1, k], self._state[2, k]
+        a = a0 + j * dt
+        v = v0 + dt * (a0 + dt * j / 2)
+        s = s0 + dt * (v0 + dt * (a0 / 2 + dt * j / 6))
+        before, after = t < 0, t >= self.duration
+        rest = before | after
+        s = np.where(before, 0.0, np.where(after, self.distance, s))
+        v, a, j = (np.where(rest, 0.0, x) for x in (v, a, j))
+        return s, v, a, j
+
+
+def _durations_from_peak_velocity(distance: float, v: float, a_max: float, j_max: float) -> tuple[float, float, float]:
+    """Return ``(t_j, t_a, t_v)`` of the profile with peak velocity ``v`` over ``distance > 0``."""
+    if v * j_max < a_max * a_max:  # a_max not reached: triangular acceleration
+        t_j, t_a = math.sqrt(v / j_max), 0.0
+    else:
+        t_j = a_max / j_max
+        t_a = max(v / a_max - t_j, 0.0)
+    t_v = max(distance / v - (2 * t_j + t_a), 0.0)
+    return t_j, t_a, t_v
+
+
+def _minimum_time_peak_velocity(distance: float, v_max: float, a_max: float, j_max: float) -> float:
+    """Return the peak velocity of the minimum-time profile over ``distance > 0``."""
+    if distance >= 2 * a_max**3 / j_max**2:  # without a velocity limit, a_max would be reached
+        v_free = a_max / 2 * (math.sqrt((a_max / j_max) ** 2 + 4 * distance / a_max) - a_max / j_max)
+    else:  # D = 2·v·sqrt(v/j)
+        v_free = (distance**2 * j_max / 4) ** (1 / 3)
+    return min(v_max, v_free)
+
+
+def _stretched_peak_velocity(distance: float, duration: float, v_min_time: float, a_max: float, j_max: float) -> float:
+    """Return the peak velocity ``v <= v_min_time`` of the profile lasting exactly ``duration``."""
+    v_star = a_max**2 / j_max  # below it, a_max is not reached
+    if v_min_time > v_star and duration <= distance / v_star + 2 * a_max / j_max:
+        # T = D/v + v/a + a/j  ->  v²/a - (T - a/j)·v + D = 0, smaller root (the one with a cruise)
+        b = duration - a_max / j_max
+        disc = max(b * b - 4 * distance / a_max, 0.0)
+        return 2 * distance / (b + math.sqrt(disc))  # = a/2·(b - sqrt(disc)), without cancellation
+    # T = D/u² + 2u/sqrt(j) with u = sqrt(v): f(u) = 2u³/sqrt(j) - T·u² + D = 0, root in (0, T·sqrt(j)/4]
+    sj = math.sqrt(j_max)
+    u_hi = min(math.sqrt(v_min_time), duration * sj / 4)
+    u = min(u_hi, math.sqrt(distance / duration))  # f > 0 at 0, the root lies below; start near D/T
+    for _ in range(60):  # Newton from below is monotone for this convex-then-concave f on [0, T·sqrt(j)/3]
+        f = 2 * u**3 / sj - duration * u * u + distance
+        df = 6 * u * u / sj - 2 * duration * u
+        step = f / df
+        u -= step
+        if abs(step) <= 1e-16 * u:
+            break
+    return min(u * u, v_min_time)
+
+
+def seven_phase_profile(distance, v_max, a_max, j_max, duration=None) -> Profile:
+    """Return the seven-phase jerk-limited rest-to-rest profile of one axis.
+
+    Parameters
+    ----------
+    distance : float, [m or rad]
+        Signed distance (goal minus start); zero and negative are allowed.
+    v_max, a_max, j_max : float, > 0, [unit/s, unit/s², unit/s³]
+        Velocity, acceleration and jerk limits (symmetric).
+    duration : float or None, [s]
+        ``None`` for the minimum-time profile; otherwise the profile is stretched to exactly
+        this duration by lowering the peak velocity (``a_max``, ``j_max`` kept). Must not be
+        shorter than the minimum duration.
+
+    Returns
+    -------
+    Profile
+
+    Raises
+    ------
+    ValueError
+        For a non-finite distance, a limit that is not finite and positive, or a duration
+        below the minimum.
+
+    Examples
+    --------
+    >>> p = seven_phase_profile(-3.0, 2.0, 5.0, 50.0)
+    >>> p.case, [round(float(t), 3) for t in p.durations], float(p.jerks[0])
+    ('both_limits_reached', [0.1, 0.3, 0.1, 1.0, 0.1, 0.3, 0.1], -50.0)
+    >>> q = seven_phase_profile(-3.0, 2.0, 5.0, 50.0, duration=3.0)
+    >>> round(q.duration, 12), q.peak_velocity < 2.0
+    (3.0, True)
+    """
+    try:
+        d = float(distance)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"distance must be a number, got {distance!r}") from exc
+    if not math.isfinite(d):
+        raise ValueError(f"distance must be finite, got {distance!r}")
+    v_max = _positive(v_max, "v_max")
+    a_max = _positive(a_max, "a_max")
+    j_max = _positive(j_max, "j_max")
+    T = None if duration is None else _positive(duration, "duration", allow_zero=True)
+    D, sign = abs(d), (1.0 if d >= 0 else -1.0)
+    if D == 0.0:
+        durations = (0.0, 0.0, 0.0, T or 0.0, 0.0, 0.0, 0.0)
+        return Profile(
+            durations, (j_max, 0.0, -j_max, 0.0, -j_max, 0.0, j_max), 0.0, v_max, a_max, j_max, CASE_ZERO_DISTANCE
+        )
+    v = _minimum_time_peak_velocity(D, v_max, a_max, j_max)
+    t_j, t_a, t_v = _durations_from_peak_velocity(D, v, a_max, j_max)
+    t_min = 4 * t_j + 2 * t_a + t_v
+    if T is not None:
+        if T < t_min * (1 - _REL_TOL):
+            raise ValueError(
+                f"duration must be >= the minimum duration {t_min:.12g} s for distance={d:.6g} with "
+                f"v_max={v_max:g}, a_max={a_max:g}, j_max={j_max:g}; got {T!r}"
+            )
+        if T > t_min:
+            v = _stretched_peak_velocity(D, T, v, a_max, j_max)
+            t_j, t_a, _ = _durations_from_peak_velocity(D, v, a_max, j_max)
+            t_v = max(T - 4 * t_j - 2 * t_a, 0.0)  # the cruise takes the rest: the sum is T up to rounding
+    a_reached = t_j * j_max >= a_max * (1 - _REL_TOL)
+    v_reached = v >= v_max * (1 - _REL_TOL)
+    case = {
+        (True, True): CASE_BOTH_LIMITS_REACHED,
+        (False, True): CASE_A_MAX_NOT_REACHED,
+        (True, False): CASE_V_MAX_NOT_REACHED,
+        (False, False): CASE_NO_LIMIT_REACHED,
+    }[(a_reached, v_reached)]
+    js = sign * j_max
+    return Profile((t_j, t_a, t_j, t_v, t_j, t_a, t_j), (js, 0.0, -js, 0.0, -js, 0.0, js), d, v_max, a_max, j_max, case)
+
+
+# ----------------------------------------------------------------------------- multi-axis PTP
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Per-joint motion limits, each shape (n,), [unit/s, unit/s², unit/s³] (symmetric)."""
+
+    v_max: tuple[float, ...]
+    a_max: tuple[float, ...]
+    j_max: tuple[float, ...]
+
+    @classmethod
+    def from_params(cls, params: ScaraParameters | None = None) -> MotionLimits:
+        """Return the course limits of spec task 9 (``ScaraParameters.v_max/a_max/j_max``)."""
+        p = params or ScaraParameters()
+        return cls(tuple(p.v_max), tuple(p.a_max), tuple(p.j_max))
+
+
+def _as_limits(limits, n: int) -> MotionLimits:
+    if limits is None:
+        limits = MotionLimits.from_params()
+    elif isinstance(limits, dict):
+        missing = {"v_max", "a_max", "j_max"} - set(limits)
+        if missing:
+            raise ValueError(f"limits must have keys v_max, a_max, j_max; missing {sorted(missing)}")
+        limits = MotionLimits(limits["v_max"], limits["a_max"], limits["j_max"])
+    elif not isinstance(limits, MotionLimits):
+        raise ValueError(f"limits must be None, a MotionLimits or a dict with v_max, a_max, j_max; got {limits!r}")
+    out = {}
+    names = JOINT_NAMES if n == N_JOINTS else tuple(str(i) for i in range(n))
+    for key in ("v_max", "a_max", "j_max"):
+        try:
+            arr = np.broadcast_to(np.asarray(getattr(limits, key), dtype=float), (n,))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"limits.{key} must be a number or have {n} entries, got {getattr(limits, key)!r}"
+            ) from exc
+        for i in range(n):
+            _positive(arr[i], f"limits.{key}[{names[i]}]")
+        out[key] = tuple(float(x) for x in arr)
+    return MotionLimits(**out)
+
+
+class JointTrajectory:
+    """A time-synchronised multi-joint rest-to-rest trajectory: one :class:`Profile` per joint.
+
+    Attributes
+    ----------
+    q_start, q_goal : ndarray, shape (n,)
+    profiles : tuple of Profile
+        Per joint, positions relative to ``q_start``.
+    duration : float, [s]
+        Common duration; every joint finishes at it.
+    limits : MotionLimits
+    method : str
+        ``"seven_phase"`` (this module) or ``"ruckig"``.
+    minimum_durations : ndarray, shape (n,), [s]
+        Each joint's own minimum duration (before synchronisation).
+    ruckig_trajectory : ruckig.Trajectory or None
+        The library's object when ``method == "ruckig"``.
+    """
+
+    def __init__(self, q_start, q_goal, profiles, limits, method, minimum_durations, ruckig_trajectory=None):
+        self.q_start = np.asarray(q_start, dtype=float)
+        self.q_goal = np.asarray(q_goal, dtype=float)
+        self.profiles = tuple(profiles)
+        self.limits = limits
+        self.method = method
+        self.minimum_durations = np.asarray(minimum_durations, dtype=float)
+        self.ruckig_trajectory = ruckig_trajectory
+        self.duration = max((p.duration for p in self.profiles), default=0.0)
+        self.joint_names = JOINT_NAMES if len(self.q_start) == N_JOINTS else tuple(f"q{i}" for i in range(len(q_start)))
+
+    def __repr__(self) -> str:
+        return f"JointTrajectory(method={self.method!r}, duration={self.duration:.6g} s, joints={len(self.q_start)})"
+
+    @property
+    def phase_boundaries(self) -> np.ndarray:
+        """Phase boundary times per joint, shape (n, 8), [s] (row i: 0, ends of phases 1..7)."""
+        return np.stack([p.boundaries for p in self.profiles])
+
+    def sample_with_jerk(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(q, v, a, j)``; for scalar ``t`` shapes (n,), for ``t`` of shape (m,) shapes (m, n)."""
+        t_arr = np.asarray(t, dtype=float)
+        if t_arr.ndim > 1:
+            raise ValueError(f"t must be a scalar or have shape (m,), got shape {t_arr.shape}")
+        cols = [p.sample(t_arr) for p in self.profiles]
+        q, v, a, j = (np.stack([c[k] for c in cols], axis=-1) for k in range(4))
+        return q + self.q_start, v, a, j
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(q, v, a)`` at ``t`` [s]: shapes (n,) for scalar ``t``, (m, n) for ``t`` of shape (m,)."""
+        q, v, a, _ = self.sample_with_jerk(t)
+        return q, v, a
+
+    def jerk(self, t) -> np.ndarray:
+        """Return the joint jerks at ``t`` [s], shape (n,) or (m, n)."""
+        return self.sample_with_jerk(t)[3]
+
+    def plot(self, n_samples: int = 600):
+        """Return a matplotlib figure: position, velocity, acceleration, jerk per joint, phase boundaries dotted."""
+        import matplotlib.pyplot as plt
+
+        t = np.linspace(0.0, self.duration, n_samples)
+        data = self.sample_with_jerk(t)
+        n = len(self.q_start)
+        fig, axes = plt.subplots(4, n, figsize=(2.6 * n + 1, 8), sharex=True, squeeze=False)
+        units = JOINT_UNITS if n == N_JOINTS else ("",) * n
+        for i in range(n):
+            for row, (label, power) in enumerate((("q", ""), ("v", "/s"), ("a", "/s²"), ("j", "/s³"))):
+                ax = axes[row, i]
+                ax.plot(t, data[row][:, i], lw=1.4)
+                for tb in np.unique(self.profiles[i].boundaries):
+                    ax.axvline(tb, color="0.6", ls=":", lw=0.8)
+                ax.grid(alpha=0.3)
+                ax.set_ylabel(f"{label} [{units[i]}{power}]")
+                if row == 0:
+                    ax.set_title(self.joint_names[i])
+                if row == 3:
+                    ax.set_xlabel("t [s]")
+        fig.suptitle(f"PTP ({self.method}), duration {self.duration:.4f} s; dotted: phase boundaries")
+        fig.tight_layout()
+        return fig
+
+
+def _plan_seven_phase(q_start, q_goal, limits: MotionLimits) -> JointTrajectory:
+    dq = q_goal - q_start
+    mins = [seven_phase_profile(dq[i], limits.v_max[i], limits.a_max[i], limits.j_max[i]) for i in range(len(dq))]
+    T = max(p.duration for p in mins)
+    profiles = [
+        seven_phase_profile(dq[i], limits.v_max[i], limits.a_max[i], limits.j_max[i], duration=T)
+        for i in range(len(dq))
+    ]
+    return JointTrajectory(q_start, q_goal, profiles, limits, "seven_phase", [p.duration for p in mins])
+
+
+def ruckig_trajectory(q_start, q_goal, limits: MotionLimits, minimum_duration: float | None = None):
+    """Return Ruckig's time-synchronised rest-to-rest ``ruckig.Trajectory`` (raises ``RuntimeError`` on failure)."""
+    import ruckig
+
+    n = len(q_start)
+    inp = ruckig.InputParameter(n)
+    inp.current_position = [float(x) for x in q_start]
+    inp.target_position = [float(x) for x in q_goal]
+    inp.current_velocity = inp.current_acceleration = [0.0] * n
+    inp.target_velocity = inp.target_acceleration = [0.0] * n
+    inp.max_velocity, inp.max_acceleration, inp.max_jerk = list(limits.v_max), list(limits.a_max), list(limits.j_max)
+    inp.synchronization = ruckig.Synchronization.Time
+    if minimum_duration is not None:
+        inp.minimum_duration = float(minimum_duration)
+    traj = ruckig.Trajectory(n)
+    try:
+        result = ruckig.Ruckig(n).calculate(inp, traj)
+    except ruckig.RuckigError as exc:  # raised for invalid input (e.g. zero limits)
+        raise ValueError(f"Ruckig rejected the input: {str(exc).strip().splitlines()[0]}") from exc
+    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise RuntimeError(f"Ruckig could not compute the trajectory: {result}")
+    return traj
+
+
+def _profile_from_ruckig(prof, limits: MotionLimits, i: int) -> Profile:
+    durations, jerks = list(prof.t), list(prof.j)
+    distance = float(prof.p[-1] - prof.p[0])
+    v = max(abs(x) for x in prof.v)
+    a = max(abs(x) for x in prof.a)
+    if distance == 0:
+        case = CASE_ZERO_DISTANCE
+    else:
+        a_r = a >= limits.a_max[i] * (1 - 1e-9)
+        v_r = v >= limits.v_max[i] * (1 - 1e-9)
+        case = {
+            (True, True): CASE_BOTH_LIMITS_REACHED,
+            (False, True): CASE_A_MAX_NOT_REACHED,
+            (True, False): CASE_V_MAX_NOT_REACHED,
+            (False, False): CASE_NO_LIMIT_REACHED,
+        }[(a_r, v_r)]
+    return Profile(durations, jerks, distance, limits.v_max[i], limits.a_max[i], limits.j_max[i], case)
+
+
+def _plan_ruckig(q_start, q_goal, limits: MotionLimits) -> JointTrajectory:
+    traj = ruckig_trajectory(q_start, q_goal, limits)
+    profiles = [_profile_from_ruckig(prof, limits, i) for i, prof in enumerate(traj.profiles[0])]
+    return JointTrajectory(q_start, q_goal, profiles, limits, "ruckig", traj.independent_min_durations, traj)
+
+
+def plan_ptp(q_start, q_goal, limits=None, method: str = "seven_phase") -> JointTrajectory:
+    """Return a time-synchronised jerk-limited rest-to-rest move from ``q_start`` to ``q_goal``.
+
+    Every joint gets a seven-phase profile; the common duration is the largest of the joints'
+    minimum durations and the faster joints are stretched to it (lower peak velocity, same
+    ``a_max``, ``j_max``).
+
+    Parameters
+    ----------
+    q_start, q_goal : array_like, shape (n,), [rad, rad, rad, rad, m] for the course robot
+    limits : MotionLimits, dict with keys ``v_max, a_max, j_max`` (scalars or shape (n,)), or None
+        ``None``: the course limits of task 9 (``ScaraParameters``), n must be 5.
+    method : {"seven_phase", "ruckig"}
+        Our implementation or the Ruckig library (time synchronisation).
+
+    Returns
+    -------
+    JointTrajectory
+
+    Examples
+    --------
+    >>> traj = plan_ptp([0, 0, 0, 0, 0.7], [1.0, 0.5, -1.0, 0.2, 0.9])
+    >>> round(traj.duration, 6), traj.profiles[0].case
+    (1.0, 'both_limits_reached')
+    >>> q, v, a = traj.sample([0.0, traj.duration])
+    >>> q.shape, np.allclose(q[1], [1.0, 0.5, -1.0, 0.2, 0.9])
+    ((2, 5), True)
+    """
+    if method not in ("seven_phase", "ruckig"):
+        raise ValueError(f"method must be 'seven_phase' or 'ruckig', got {method!r}")
+    qs = np.asarray(q_start, dtype=float) if np.ndim(q_start) == 1 else None
+    n = N_JOINTS if qs is None else len(qs)
+    q_start = as_joint_vector(q_start, "q_start", n=n)
+    q_goal = as_joint_vector(q_goal, "q_goal", n=n)
+    limits = _as_limits(limits, n)
+    if method == "ruckig":
+        return _plan_ruckig(q_start, q_goal, limits)
+    return _plan_seven_phase(q_start, q_goal, limits)
+
+
+def course_move(method: str = "seven_phase", robot=None) -> JointTrajectory:
+    """Return the course move of task 9: home pose (h3 = 0.700 m) to the task-3 IK pose (first solution).
+
+    Parameters
+    ----------
+    method : {"seven_phase", "ruckig"}
+    robot : Robot or None
+        Defaults to :func:`scara.load_robot`.
+    """
+    from scara.description import home_configuration, task3_pose
+
+    if robot is None:
+        from scara.robot import load_robot
+
+        robot = load_robot()
+    solutions = robot.ik(task3_pose())
+    if len(solutions) == 0:
+        raise RuntimeError("the task-3 pose has no IK solution within the joint limits")
+    q_goal = np.asarray(solutions[0], dtype=float)
+    return plan_ptp(home_configuration(0.700), q_goal, MotionLimits.from_params(robot.params), method=method)
