@@ -7,6 +7,16 @@ import numpy as np
 from scara.description import JOINT_NAMES, N_JOINTS
 
 
+def _numeric_array(x, name: str) -> np.ndarray:
+    """Return ``x`` as a float array, or raise ``ValueError`` saying it is not numeric."""
+    if x is None or isinstance(x, (str, bytes)):
+        raise ValueError(f"{name} must be numeric, got {x!r}")
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric, got {x!r}") from exc
+
+
 def as_joint_vector(q, name: str = "q", n: int = N_JOINTS) -> np.ndarray:
     """Return ``q`` as a float array of shape ``(n,)`` or raise ``ValueError`` naming the problem.
 
@@ -19,10 +29,7 @@ def as_joint_vector(q, name: str = "q", n: int = N_JOINTS) -> np.ndarray:
     ...
     ValueError: q must have 5 entries [phi0, phi1, phi2, phi4, h3], got shape (3,)
     """
-    try:
-        arr = np.asarray(q, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric, got {q!r}") from exc
+    arr = _numeric_array(q, name)
     if arr.shape != (n,):
         order = f" [{', '.join(JOINT_NAMES)}]" if n == N_JOINTS else ""
         raise ValueError(f"{name} must have {n} entries{order}, got shape {arr.shape}")
@@ -34,10 +41,7 @@ def as_joint_vector(q, name: str = "q", n: int = N_JOINTS) -> np.ndarray:
 
 def as_joint_batch(q, name: str = "q", n: int = N_JOINTS) -> tuple[np.ndarray, bool]:
     """Return ``(array of shape (m, n), was_single)`` for one sample ``(n,)`` or a batch ``(m, n)``."""
-    try:
-        arr = np.asarray(q, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric, got {q!r}") from exc
+    arr = _numeric_array(q, name)
     single = arr.ndim == 1
     if single:
         arr = arr[None, :]

@@ -15,12 +15,16 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("
 def test_notebook_executes(path, tmp_path):
     import nbformat
     from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
 
     nb = nbformat.read(path, as_version=4)
     os.environ["SCARA_FAST"] = "1"
     os.environ["MPLBACKEND"] = "Agg"
     os.environ["SCARA_NOTEBOOK_OUT"] = str(tmp_path)
     client = NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}})
-    client.execute()
+    try:
+        client.execute()
+    except CellExecutionError as exc:  # keep the message short: the cell and the error line
+        pytest.fail(f"{path.name} failed:\n{str(exc)[-2500:]}", pytrace=False)
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors, f"{path.name}: {errors[0]['ename']}: {errors[0]['evalue']}"
