@@ -26,7 +26,7 @@ def dh_table_rows(params) -> list[list[str]]:
 
 def _vec(v, fmt: str) -> str:
     """Format a vector as ``(a, b, c)`` without negative zeros."""
-    return "(" + ", ".join(format(float(x) + 0.0, fmt) for x in v) + ")"
+    return "(" + ", ".join(format(round(float(x), 9) + 0.0, fmt) for x in v) + ")"
 
 
 def section(ctx: DemoContext) -> Section:
