@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -103,17 +104,34 @@ class Profile:
     """
 
     def __init__(self, durations, jerks, distance: float, v_max: float, a_max: float, j_max: float, case: str):
-        self.durations = np.asarray(durations, dtype=float)
-        self.jerks = np.asarray(jerks, dtype=float)
+        # plain tuples here; the arrays are built on first use (planning stays a few microseconds)
+        self._durations = tuple(float(x) for x in durations)
+        self._jerks = tuple(float(x) for x in jerks)
+        if len(self._durations) != 7 or len(self._jerks) != 7:
+            raise ValueError(
+                f"durations and jerks must have 7 entries, got {len(self._durations)} and {len(self._jerks)}"
+            )
         self.distance = float(distance)
         self.v_max, self.a_max, self.j_max = float(v_max), float(a_max), float(j_max)
         self.case = case
-        # boundary states by exact integration of the piecewise-constant jerk (pure Python: fast)
+        self.duration = sum(self._durations)
+
+    @cached_property
+    def durations(self) -> np.ndarray:
+        """Phase durations, shape (7,), [s]."""
+        return np.array(self._durations)
+
+    @cached_property
+    def jerks(self) -> np.ndarray:
+        """Jerk of each phase, shape (7,), [unit/s³]."""
+        return np.array(self._jerks)
+
+    @cached_property
+    def _integrated(self) -> tuple[np.ndarray, np.ndarray]:
+        """Boundary times (8,) and boundary states ``[s, v, a]`` (3, 8) by exact integration of the jerk."""
         t = s = v = a = 0.0
         ts, ss, vs, as_ = [0.0], [0.0], [0.0], [0.0]
-        peak_v = peak_a = 0.0
-        for dt, j in zip(durations, jerks):
-            dt, j = float(dt), float(j)
+        for dt, j in zip(self._durations, self._jerks):
             s += dt * (v + dt * (a / 2 + dt * j / 6))
             v += dt * (a + dt * j / 2)
             a += dt * j
@@ -122,11 +140,22 @@ class Profile:
             ss.append(s)
             vs.append(v)
             as_.append(a)
-            peak_v, peak_a = max(peak_v, abs(v)), max(peak_a, abs(a))
-        self.duration = t
-        self.boundaries = np.array(ts)
-        self._state = np.array([ss, vs, as_])
-        self.peak_velocity, self.peak_acceleration = peak_v, peak_a
+        return np.array(ts), np.array([ss, vs, as_])
+
+    @property
+    def boundaries(self) -> np.ndarray:
+        """Start times of the phases and the end time, shape (8,), [s] (``boundaries[0] = 0``)."""
+        return self._integrated[0]
+
+    @cached_property
+    def peak_velocity(self) -> float:
+        """Largest ``|v|`` along the profile, [unit/s] (it occurs at a phase boundary)."""
+        return float(np.abs(self._integrated[1][1]).max())
+
+    @cached_property
+    def peak_acceleration(self) -> float:
+        """Largest ``|a|`` along the profile, [unit/s²] (it occurs at a phase boundary)."""
+        return float(np.abs(self._integrated[1][2]).max())
 
     def __repr__(self) -> str:
         return (
@@ -150,10 +179,11 @@ class Profile:
         t = np.asarray(t, dtype=float)
         if np.isnan(t).any():
             raise ValueError("t must not contain NaN")
-        k = np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, 6)
-        dt = t - self.boundaries[k]
+        boundaries, state = self._integrated
+        k = np.clip(np.searchsorted(boundaries, t, side="right") - 1, 0, 6)
+        dt = t - boundaries[k]
         j = self.jerks[k]
-        s0, v0, a0 = self._state[0, k], self._state[1, k], self._state[2, k]
+        s0, v0, a0 = state[0, k], state[1, k], state[2, k]
         a = a0 + j * dt
         v = v0 + dt * (a0 + dt * j / 2)
         s = s0 + dt * (v0 + dt * (a0 / 2 + dt * j / 6))
