@@ -26,7 +26,7 @@ test-fast: $(STAMP)     ## everything but the slow checks
 	$(BIN)/python -m pytest -m "not slow"
 
 bench: $(STAMP)         ## benchmarks against the reference libraries, printed as tables
-	$(BIN)/python benchmarks/run_all.py
+	$(BIN)/python benchmarks/run_all.py $(BENCH_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check scara tests benchmarks notebooks/exercises
