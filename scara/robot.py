@@ -195,13 +195,23 @@ class Robot:
         I = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
         if I.shape != (3, 3) or not np.all(np.isfinite(I)):
             raise ValueError(f"inertia must be a finite (3, 3) array, got shape {I.shape}")
+        if not np.allclose(I, I.T, rtol=0.0, atol=1e-12):
+            raise ValueError("inertia must be symmetric")
         new = Robot(self.urdf_text, params=self.params, tcp_frame=self.tcp_frame, source=self.source + " + payload")
+        for k in range(len(self.model.inertias)):  # keep payloads attached before this one
+            new.model.inertias[k] = self.model.inertias[k].copy()
+        new.model.gravity = self.model.gravity.copy()
         frame = new.model.frames[new.tcp_frame_id]
         jid = frame.parentJoint
+        if new.model.inertias[jid].mass + mass <= 0.0:
+            raise ValueError(
+                f"mass must leave a positive mass on the TCP body ({new.model.inertias[jid].mass:.6g} kg), got {mass!r}"
+            )
         payload = pin.Inertia(mass, com, I)
         new.model.inertias[jid] = new.model.inertias[jid] + frame.placement.act(payload)
         new.data = new.model.createData()
-        new.payload = (mass, com, I)
+        new.payload = (mass, com, I)  # the latest payload
+        new.payloads = getattr(self, "payloads", ()) + ((mass, com, I),)  # all of them, in TCP-frame data
         return new
 
     def thermally_expanded(self, delta_T: float, alpha: float = 12.5e-6) -> Robot:
