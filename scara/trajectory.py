@@ -348,7 +348,7 @@ def _as_limits(limits, n: int) -> MotionLimits:
                 f"limits.{key} must be a number or have {n} entries, got {getattr(limits, key)!r}"
             ) from exc
         for i in range(n):
-            _positive(arr[i], f"limits.{key}[{names[i]}]")
+            _positive(float(arr[i]), f"limits.{key}[{names[i]}]")
         out[key] = tuple(float(x) for x in arr)
     return MotionLimits(**out)
 
