@@ -1,0 +1,603 @@
+"""Simulation of the dynamic model (course task 10): a joint trajectory drives the robot through a controller.
+
+The plant is the rigid-body model of :class:`scara.robot.Robot`: joint accelerations come from
+Pinocchio's articulated-body algorithm (ABA), ``a = M(q)⁻¹ (τ_joint − C(q, v) v − g(q))``, with
+
+    τ_joint = sat(τ_motor) + Σ τ_extra(t, q, v)
+
+where ``sat`` clips every motor torque to ``±torque_limit`` (default: the URDF effort limits,
+``robot.effort_limit``) and the extra terms are hooks (friction, and later effects such as an
+elastic joint or a disturbance), each a callable ``tau_extra(t, q, v) -> (5,)``.
+
+Controllers (``controller=``), with ``e = q_ref − q`` and ``ė = v_ref − v``:
+
+* ``"computed_torque"``: ``τ = M̂(q) (a_ref + K_d ė + K_p e) + ĥ(q, v)`` evaluated by RNEA on the
+  controller's model (``controller_robot``, default the plant itself). With the exact model and no
+  saturation the error obeys ``ë + K_d ė + K_p e = 0``; gains in [1/s²] and [1/s].
+* ``"pd_gravity"``: ``τ = K_p e + K_d ė + ĝ(q)`` (PD with gravity compensation, no feedforward of
+  the reference acceleration); gains in [N·m/rad, N/m] and [N·m·s/rad, N·s/m].
+
+Integrators (``integrator=``), fixed step ``dt``:
+
+* ``"rk4"`` (default): classical fourth-order Runge–Kutta on the state ``(q, v)``; the control law
+  is evaluated at every stage with the reference at the stage time, i.e. a continuous-time
+  controller. Global error O(dt⁴): with the exact model the computed-torque tracking error at
+  1 kHz is ~1e-9 rad (tests assert < 1e-6).
+* ``"semi_implicit_euler"``: ``v ← v + dt·a(q, v, τ_k)``, ``q ← q + dt·v`` with the control law
+  evaluated once per step and held (a digital controller at ``1/dt`` with zero-order hold). One
+  ABA per step (about four times cheaper) but first order: the exact-model computed-torque error is
+  of order ``a/(2 K_p)``, i.e. ~1e-3 rad at the default gains.
+
+The motor work ``W(t) = ∫ τ_motor · v dt`` and the work of the extra terms are integrated with the
+same scheme, so that energy bookkeeping can be checked: ``ΔT + ΔV = W_motor + W_extra``.
+
+Examples
+--------
+>>> import numpy as np
+>>> import scara
+>>> from scara.trajectory import plan_ptp
+>>> robot = scara.load_robot()
+>>> move = plan_ptp([0, 0, 0, 0, 0.7], [0.5, 0.3, -0.4, 0.2, 0.8])
+>>> result = scara.simulate(robot, move)
+>>> bool(np.abs(result.tracking_error).max() < 1e-6)
+True
+>>> result.q.shape == (len(result.t), 5)
+True
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from scara.description import JOINT_NAMES
+from scara.validation import as_joint_vector
+
+CONTROLLERS = ("computed_torque", "pd_gravity")
+INTEGRATORS = ("rk4", "semi_implicit_euler")
+#: Default closed-loop natural frequency [rad/s] and damping ratio of both controllers.
+DEFAULT_NATURAL_FREQUENCY = 50.0
+DEFAULT_DAMPING_RATIO = 1.0
+
+TorqueTerm = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Diagonal controller gains ``kp``, ``kd``: shape (5,) each (units depend on the controller)."""
+
+    kp: np.ndarray
+    kd: np.ndarray
+
+
+def default_gains(robot, controller: str = "computed_torque", q=None) -> Gains:
+    """Return critically damped gains with natural frequency ``DEFAULT_NATURAL_FREQUENCY``.
+
+    ``computed_torque``: ``kp = ω²`` [1/s²], ``kd = 2ζω`` [1/s] for every joint.
+    ``pd_gravity``: the same scaled by the effective inertia of each joint with the others free,
+    ``m_i = 1 / (M(q)⁻¹)_ii`` (``simulate`` uses the start of the reference; default ``q``: home
+    with h3 at its lower limit), i.e. ``kp_i = m_i ω²`` [N·m/rad or N/m], ``kd_i = 2ζω m_i``.
+    (Scaling by ``M_ii`` instead puts closed-loop eigenvalues beyond 4000 1/s for this robot.)
+
+    Examples
+    --------
+    >>> import scara
+    >>> g = default_gains(scara.load_robot())
+    >>> g.kp.tolist(), g.kd.tolist()
+    ([2500.0, 2500.0, 2500.0, 2500.0, 2500.0], [100.0, 100.0, 100.0, 100.0, 100.0])
+    """
+    controller = _check_choice(controller, "controller", CONTROLLERS)
+    w, zeta = DEFAULT_NATURAL_FREQUENCY, DEFAULT_DAMPING_RATIO
+    scale = np.ones(robot.nq)
+    if controller == "pd_gravity":
+        q = np.array([0.0, 0.0, 0.0, 0.0, robot.lower[-1]]) if q is None else as_joint_vector(q, "q", robot.nq)
+        scale = 1.0 / np.diag(np.linalg.inv(robot.mass_matrix(q)))
+    return Gains(kp=scale * w**2, kd=scale * 2.0 * zeta * w)
+
+
+def joint_friction(viscous=0.0, coulomb=0.0, smoothing_velocity: float = 1e-3) -> TorqueTerm:
+    """Return a friction term ``τ_f(t, q, v) = −viscous·v − coulomb·tanh(v / smoothing_velocity)``.
+
+    Parameters
+    ----------
+    viscous : float or array_like, shape (5,)
+        Viscous coefficients [N·m·s/rad, …, N·s/m], >= 0.
+    coulomb : float or array_like, shape (5,)
+        Coulomb friction levels [N·m, …, N], >= 0 (smoothed by ``tanh`` so the ODE stays smooth).
+    smoothing_velocity : float
+        Velocity [rad/s or m/s] over which the Coulomb term changes sign, > 0.
+
+    Examples
+    --------
+    >>> f = joint_friction(viscous=2.0, coulomb=0.0)
+    >>> f(0.0, None, np.array([1.0, 0, 0, 0, -0.5])).tolist()
+    [-2.0, -0.0, -0.0, -0.0, 1.0]
+    """
+    b = _nonnegative_vector(viscous, "viscous")
+    c = _nonnegative_vector(coulomb, "coulomb")
+    eps = _positive(smoothing_velocity, "smoothing_velocity")
+
+    def friction(t, q, v):
+        return -b * v - c * np.tanh(v / eps)
+
+    return friction
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Sampled simulation output at ``t`` (every ``dt``). Joint arrays are ``(n_samples, 5)``, SI.
+
+    Attributes
+    ----------
+    t : shape (n,) [s];  q, v, a : simulated joint positions, velocities, accelerations
+    tau : motor torques after saturation [N·m, …, N];  tau_extra : sum of the extra terms
+    saturated : bool, shape (n, 5): the controller asked for more than ``torque_limit``
+    q_ref, v_ref, a_ref : the reference;  tcp, tcp_ref : TCP positions in frame 0, shape (n, 3) [m]
+    motor_work, extra_work : shape (n,) [J], work done since ``t[0]`` (same integrator as the state)
+    torque_limit : shape (5,);  controller, integrator, dt;  wall_time : seconds spent in ``simulate``
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    tau: np.ndarray
+    tau_extra: np.ndarray
+    saturated: np.ndarray
+    q_ref: np.ndarray
+    v_ref: np.ndarray
+    a_ref: np.ndarray
+    tcp: np.ndarray
+    tcp_ref: np.ndarray
+    motor_work: np.ndarray
+    extra_work: np.ndarray
+    torque_limit: np.ndarray
+    controller: str
+    integrator: str
+    dt: float
+    wall_time: float
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """Return ``q − q_ref``, shape (n, 5) [rad, …, m]."""
+        return self.q - self.q_ref
+
+    @property
+    def tcp_error(self) -> np.ndarray:
+        """Return the TCP position error ``|p − p_ref|``, shape (n,) [m]."""
+        return np.linalg.norm(self.tcp - self.tcp_ref, axis=1)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Return simulated time / wall-clock time of the ``simulate`` call."""
+        return float((self.t[-1] - self.t[0]) / self.wall_time)
+
+    def mechanical_energy(self, robot) -> np.ndarray:
+        """Return ``T + V`` along the motion from Pinocchio's energy functions, shape (n,) [J]."""
+        model, data = robot.model, robot.data
+        return np.array(
+            [
+                pin.computeKineticEnergy(model, data, q, v) + pin.computePotentialEnergy(model, data, q)
+                for q, v in zip(self.q, self.v, strict=True)
+            ]
+        )
+
+
+def simulate(
+    robot,
+    trajectory,
+    controller: str = "computed_torque",
+    gains=None,
+    dt: float = 1e-3,
+    friction: TorqueTerm | None = None,
+    tau_extra: TorqueTerm | Sequence[TorqueTerm] | None = None,
+    torque_limit=None,
+    integrator: str = "rk4",
+    t_final: float | None = None,
+    q0=None,
+    v0=None,
+    controller_robot=None,
+) -> SimulationResult:
+    """Simulate ``robot`` following ``trajectory`` under a controller; return a :class:`SimulationResult`.
+
+    Parameters
+    ----------
+    robot : scara.robot.Robot
+        The plant (its ``model``/``data`` are used directly).
+    trajectory : object with ``.duration`` [s] and ``.sample(t) -> (q, v, a)``
+        E.g. :class:`scara.trajectory.JointTrajectory`; ``sample`` takes ``t`` of shape (m,) and
+        returns three arrays of shape (m, 5). Times beyond the duration are clamped to it (the
+        reference holds its final state).
+    controller : {"computed_torque", "pd_gravity"}
+    gains : Gains, (kp, kd), dict with keys "kp" and "kd", or None
+        Each a scalar or shape (5,), finite and >= 0; default :func:`default_gains`.
+    dt : float
+        Step and sampling period [s], > 0 (default 1 ms, a 1 kHz controller).
+    friction, tau_extra : callable ``(t, q, v) -> (5,)`` or None (``tau_extra`` may be a list)
+        Extra joint torques added after saturation (see :func:`joint_friction`).
+    torque_limit : float, array_like (5,) or None
+        Motor saturation ``|τ_i| <= limit_i``, > 0 (``np.inf`` disables); default ``robot.effort_limit``.
+    integrator : {"rk4", "semi_implicit_euler"}
+        See the module docstring.
+    t_final : float or None
+        End time [s] (default ``trajectory.duration``), > 0; rounded up to a multiple of ``dt``.
+    q0, v0 : array_like (5,) or None
+        Initial state (default: the reference at t = 0).
+    controller_robot : Robot or None
+        The model used by the controller (default ``robot``: the exact model).
+
+    Returns
+    -------
+    SimulationResult
+    """
+    wall_start = time.perf_counter()
+    controller = _check_choice(controller, "controller", CONTROLLERS)
+    integrator = _check_choice(integrator, "integrator", INTEGRATORS)
+    dt = _positive(dt, "dt")
+    duration = _trajectory_duration(trajectory)
+    t_final = duration if t_final is None else _positive(t_final, "t_final")
+    if t_final <= 0.0:
+        raise ValueError("t_final must be > 0 (the trajectory has zero duration; pass t_final)")
+    if t_final / dt > 5e7:
+        raise ValueError(f"t_final/dt must be <= 5e7 steps, got {t_final / dt:.3g}")
+    n = int(np.ceil(t_final / dt - 1e-9)) + 1
+    limit = _torque_limit(torque_limit, robot)
+    extras = _extra_terms(friction, tau_extra)
+    ctrl = controller_robot if controller_robot is not None else robot
+    if ctrl.nq != robot.nq:
+        raise ValueError(f"controller_robot must have {robot.nq} joints, got {ctrl.nq}")
+
+    # Reference on the half-step grid (RK4 needs t_k, t_k + dt/2, t_k + dt).
+    t_half = 0.5 * dt * np.arange(2 * n - 1)
+    q_r, v_r, a_r = _sample_reference(trajectory, t_half, duration, robot.nq)
+    gains = _as_gains(gains, robot, controller, q_r[0])
+    kp, kd = gains.kp, gains.kd
+    # Feed-forward part of the control law, precomputed for every stage time.
+    ff = a_r + kd * v_r + kp * q_r if controller == "computed_torque" else kp * q_r + kd * v_r
+    q = q_r[0].copy() if q0 is None else as_joint_vector(q0, "q0", robot.nq)
+    v = v_r[0].copy() if v0 is None else as_joint_vector(v0, "v0", robot.nq)
+
+    rec = _integrate(integrator, robot, ctrl, controller, ff, kp, kd, limit, extras, q, v, dt, n)
+    t = dt * np.arange(n)
+    if not (np.all(np.isfinite(rec["q"])) and np.all(np.isfinite(rec["v"]))):
+        raise RuntimeError(f"simulation diverged (non-finite state); reduce dt={dt:g} s or the gains kp={kp.tolist()}")
+    tcp = tcp_positions(robot, rec["q"])
+    tcp_ref = tcp_positions(robot, q_r[::2])
+    return SimulationResult(
+        t=t,
+        q=rec["q"],
+        v=rec["v"],
+        a=rec["a"],
+        tau=np.clip(rec["tau_cmd"], -limit, limit),
+        tau_extra=rec["tau_extra"],
+        saturated=np.abs(rec["tau_cmd"]) > limit,
+        q_ref=q_r[::2].copy(),
+        v_ref=v_r[::2].copy(),
+        a_ref=a_r[::2].copy(),
+        tcp=tcp,
+        tcp_ref=tcp_ref,
+        motor_work=rec["motor_work"],
+        extra_work=rec["extra_work"],
+        torque_limit=limit,
+        controller=controller,
+        integrator=integrator,
+        dt=dt,
+        wall_time=time.perf_counter() - wall_start,
+    )
+
+
+def tcp_positions(robot, qs) -> np.ndarray:
+    """Return the TCP positions ``p_0_tcp`` for configurations ``qs`` (m, 5), shape (m, 3) [m]."""
+    model, data, fid = robot.model, robot.data, robot.tcp_frame_id
+    out = np.empty((len(qs), 3))
+    for i, q in enumerate(qs):
+        pin.forwardKinematics(model, data, q)
+        out[i] = pin.updateFramePlacement(model, data, fid).translation
+    return out
+
+
+# --------------------------------------------------------------------------- integrators
+# The loops below are written for speed (the Python overhead per NumPy call is ~0.5 µs): the state
+# is one stacked vector x = [q; v], the feed-forward part of the control law is precomputed, and the
+# first pass runs without the saturation; if any motor torque exceeded its limit, the run is
+# repeated with the saturation in the loop (identical results when nothing saturates).
+def _integrate(integrator, plant, ctrl, controller, ff, kp, kd, limit, extras, q, v, dt, n) -> dict:
+    kernel = _rk4 if integrator == "rk4" else _semi_implicit_euler
+    args = (plant, ctrl, controller, ff, np.hstack([np.diag(kp), np.diag(kd)]), extras, q, v, dt, n)
+    rec = kernel(*args, None)
+    if np.any(np.abs(rec["stage_tau"]) > limit):
+        rec = kernel(*args, limit)
+    return rec
+
+
+def _rk4(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
+    model, data, cm, cd = plant.model, plant.data, ctrl.model, ctrl.data
+    rnea, aba, gravity, minimum, maximum = pin.rnea, pin.aba, pin.computeGeneralizedGravity, np.minimum, np.maximum
+    nq, ct, steps = plant.nq, controller == "computed_torque", max(n - 1, 1)
+    X = np.empty((n, 2 * nq))  # states at the samples
+    F = np.empty((steps, 4, 2 * nq))  # stage derivatives [v; a]
+    TAU = np.empty((steps, 4, nq))  # stage motor torques (saturated)
+    EXT = np.zeros((steps, 4, nq))  # stage extra torques
+    demand = np.empty((n, nq))  # unsaturated motor torque at the samples
+    weights = np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
+    stages = ((0, 0.0, 0.5 * dt), (1, 0.5 * dt, 0.5 * dt), (1, 0.5 * dt, dt), (2, dt, 0.0))
+    x = np.concatenate([q, v])
+    for k in range(n - 1):
+        X[k] = x
+        Fk, Tk, Ek, xs = F[k], TAU[k], EXT[k], x
+        for s, (dj, dt_stage, c_next) in enumerate(stages):
+            qs, vs = xs[:nq], xs[nq:]
+            if ct:
+                tau = rnea(cm, cd, qs, vs, ff[2 * k + dj] - G @ xs)
+            else:
+                tau = ff[2 * k + dj] - G @ xs + gravity(cm, cd, qs)
+            if s == 0:
+                demand[k] = tau
+            if limit is not None:
+                minimum(tau, limit, out=tau)
+                maximum(tau, -limit, out=tau)
+            Tk[s] = tau
+            if extras:
+                Ek[s] = _call_extra(extras, k * dt + dt_stage, qs, vs)
+                tau = tau + Ek[s]
+            f = Fk[s]
+            f[:nq] = vs
+            f[nq:] = aba(model, data, qs, vs, tau)
+            if c_next:
+                xs = x + c_next * f
+        x = x + weights @ Fk
+    X[n - 1] = x
+    rec = _finish(
+        X, F[: n - 1, 0, nq:], EXT[: n - 1, 0], demand, x, n, dt, plant, ctrl, controller, ff, G, extras, limit
+    )
+    velocities = F[: n - 1, :, :nq]
+    rec["motor_work"] = _cumulative(np.sum(TAU[: n - 1] * velocities, axis=2) @ weights)
+    rec["extra_work"] = _cumulative(np.sum(EXT[: n - 1] * velocities, axis=2) @ weights)
+    rec["stage_tau"] = TAU[: n - 1]
+    return rec
+
+
+def _semi_implicit_euler(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
+    model, data, cm, cd = plant.model, plant.data, ctrl.model, ctrl.data
+    rnea, aba, gravity, minimum, maximum = pin.rnea, pin.aba, pin.computeGeneralizedGravity, np.minimum, np.maximum
+    nq, ct = plant.nq, controller == "computed_torque"
+    X = np.empty((n, 2 * nq))
+    A = np.empty((max(n - 1, 1), nq))
+    TAU = np.empty((max(n - 1, 1), nq))
+    EXT = np.zeros((max(n - 1, 1), nq))
+    demand = np.empty((n, nq))
+    x = np.concatenate([q, v])
+    q, v = x[:nq].copy(), x[nq:].copy()
+    for k in range(n - 1):
+        X[k, :nq] = q
+        X[k, nq:] = v
+        if ct:
+            tau = rnea(cm, cd, q, v, ff[2 * k] - G @ X[k])
+        else:
+            tau = ff[2 * k] - G @ X[k] + gravity(cm, cd, q)
+        demand[k] = tau
+        if limit is not None:
+            minimum(tau, limit, out=tau)
+            maximum(tau, -limit, out=tau)
+        TAU[k] = tau
+        if extras:
+            EXT[k] = _call_extra(extras, k * dt, q, v)
+            tau = tau + EXT[k]
+        a = aba(model, data, q, v, tau)
+        A[k] = a
+        v = v + dt * a
+        q = q + dt * v
+    X[n - 1, :nq] = q
+    X[n - 1, nq:] = v
+    rec = _finish(X, A[: n - 1], EXT[: n - 1], demand, X[n - 1], n, dt, plant, ctrl, controller, ff, G, extras, limit)
+    # Torques are held over each step, so the work of step k is exactly τ_k · (q_{k+1} − q_k).
+    dq = np.diff(X[:, :nq], axis=0)
+    rec["motor_work"] = _cumulative(np.sum(TAU[: n - 1] * dq, axis=1))
+    rec["extra_work"] = _cumulative(np.sum(EXT[: n - 1] * dq, axis=1))
+    rec["stage_tau"] = TAU[: n - 1]
+    return rec
+
+
+def _finish(X, a_steps, ext_steps, demand, x, n, dt, plant, ctrl, controller, ff, G, extras, limit) -> dict:
+    """Evaluate the controller and the dynamics once more at the last sample; return the records."""
+    nq = plant.nq
+    q, v = x[:nq].copy(), x[nq:].copy()
+    if controller == "computed_torque":
+        tau = pin.rnea(ctrl.model, ctrl.data, q, v, ff[2 * (n - 1)] - G @ x)
+    else:
+        tau = ff[2 * (n - 1)] - G @ x + pin.computeGeneralizedGravity(ctrl.model, ctrl.data, q)
+    demand[n - 1] = tau
+    tau = tau if limit is None else np.clip(tau, -limit, limit)
+    ext = _call_extra(extras, (n - 1) * dt, q, v) if extras else np.zeros(nq)
+    a = np.vstack([a_steps, pin.aba(plant.model, plant.data, q, v, tau + ext)[None, :]])
+    return {
+        "q": X[:, :nq].copy(),
+        "v": X[:, nq:].copy(),
+        "a": a,
+        "tau_cmd": demand,
+        "tau_extra": np.vstack([ext_steps, ext[None, :]]),
+    }
+
+
+def _cumulative(increments) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(increments)])
+
+
+def _call_extra(extras, t, q, v) -> np.ndarray:
+    total = np.zeros(len(q))
+    for term in extras:
+        value = np.asarray(term(t, q, v), dtype=float)
+        if value.shape != total.shape or not np.all(np.isfinite(value)):
+            raise ValueError(f"extra torque term {term!r} must return a finite array of shape {total.shape}")
+        total += value
+    return total
+
+
+# --------------------------------------------------------------------------- argument checks
+def _check_choice(value, name: str, allowed: tuple) -> str:
+    if value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in allowed)}; got {value!r}")
+    return value
+
+
+def _positive(value, name: str) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from exc
+    if not np.isfinite(x) or x <= 0.0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return x
+
+
+def _nonnegative_vector(value, name: str, n: int = len(JOINT_NAMES)) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric, got {value!r}") from exc
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must be a scalar or have shape ({n},) [{', '.join(JOINT_NAMES)}], got {arr.shape}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(f"{name} must be finite and >= 0, got {arr.tolist()}")
+    return arr
+
+
+def _as_gains(gains, robot, controller: str, q_start) -> Gains:
+    if gains is None:
+        return default_gains(robot, controller, q_start)
+    if isinstance(gains, Gains):
+        kp, kd = gains.kp, gains.kd
+    elif isinstance(gains, dict):
+        if set(gains) != {"kp", "kd"}:
+            raise ValueError(f"gains dict must have exactly the keys 'kp' and 'kd', got {sorted(gains)}")
+        kp, kd = gains["kp"], gains["kd"]
+    elif isinstance(gains, tuple | list) and len(gains) == 2:
+        kp, kd = gains
+    else:
+        raise ValueError("gains must be None, Gains(kp, kd), a pair (kp, kd) or a dict with keys 'kp' and 'kd'")
+    return Gains(kp=_nonnegative_vector(kp, "gains kp", robot.nq), kd=_nonnegative_vector(kd, "gains kd", robot.nq))
+
+
+def _torque_limit(torque_limit, robot) -> np.ndarray:
+    if torque_limit is None:
+        limit = np.asarray(robot.effort_limit, dtype=float).copy()
+    else:
+        limit = np.asarray(torque_limit, dtype=float)
+        if limit.ndim == 0:
+            limit = np.full(robot.nq, float(limit))
+    if limit.shape != (robot.nq,) or np.any(np.isnan(limit)) or np.any(limit <= 0):
+        raise ValueError(f"torque_limit must be > 0 (scalar or shape ({robot.nq},); inf disables), got {limit!r}")
+    return limit
+
+
+def _extra_terms(friction, tau_extra) -> list:
+    terms = [] if friction is None else [friction]
+    if tau_extra is not None:
+        terms += [tau_extra] if callable(tau_extra) else list(tau_extra)
+    for term in terms:
+        if not callable(term):
+            raise ValueError(f"friction and tau_extra must be callables (t, q, v) -> (5,), got {term!r}")
+    return terms
+
+
+def _trajectory_duration(trajectory) -> float:
+    if not hasattr(trajectory, "duration") or not callable(getattr(trajectory, "sample", None)):
+        raise ValueError("trajectory must have a .duration [s] and a .sample(t) -> (q, v, a) method")
+    d = float(trajectory.duration)
+    if not np.isfinite(d) or d < 0:
+        raise ValueError(f"trajectory.duration must be finite and >= 0, got {trajectory.duration!r}")
+    return d
+
+
+def _sample_reference(trajectory, t, duration: float, nq: int):
+    out = trajectory.sample(np.minimum(t, duration))
+    arrays = [np.asarray(x, dtype=float) for x in out[:3]]
+    for name, arr in zip(("q", "v", "a"), arrays, strict=True):
+        if arr.shape != (len(t), nq) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"trajectory.sample(t) must return finite {name} of shape ({len(t)}, {nq})")
+    return arrays
+
+
+# --------------------------------------------------------------------------- plots
+_UNITS = ("rad", "rad", "rad", "rad", "m")
+_TORQUE_UNITS = ("N·m", "N·m", "N·m", "N·m", "N")
+
+
+def plot_joint_torques(result: SimulationResult, show_limits: bool = True):
+    """Plot the motor torque of every joint over time (saturation limits dashed); return the figure."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(JOINT_NAMES), 1, figsize=(8, 9), sharex=True)
+    for i, ax in enumerate(axes):
+        ax.plot(result.t, result.tau[:, i], lw=1.2, label="motor")
+        if np.any(result.tau_extra[:, i]):
+            ax.plot(result.t, result.tau_extra[:, i], lw=1.0, label="extra terms")
+        if show_limits and np.isfinite(result.torque_limit[i]):
+            lim = result.torque_limit[i]
+            if np.abs(result.tau[:, i]).max() > 0.3 * lim:
+                ax.axhline(lim, ls="--", c="k", lw=0.8)
+                ax.axhline(-lim, ls="--", c="k", lw=0.8)
+        ax.set_ylabel(f"{JOINT_NAMES[i]} [{_TORQUE_UNITS[i]}]")
+        ax.grid(alpha=0.3)
+    axes[0].set_title(f"joint torques ({result.controller}, {result.integrator}, dt = {result.dt * 1e3:g} ms)")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig
+
+
+def plot_tracking_error(result: SimulationResult):
+    """Plot ``q − q_ref`` per joint (mrad, mm) and the TCP position error (mm); return the figure."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(JOINT_NAMES) + 1, 1, figsize=(8, 10), sharex=True)
+    err = result.tracking_error * 1e3
+    for i, ax in enumerate(axes[:-1]):
+        ax.plot(result.t, err[:, i], lw=1.2)
+        ax.set_ylabel(f"{JOINT_NAMES[i]} [m{_UNITS[i]}]")
+        ax.grid(alpha=0.3)
+    axes[-1].plot(result.t, result.tcp_error * 1e3, c="C3", lw=1.2)
+    axes[-1].set_ylabel("|TCP error| [mm]")
+    axes[-1].grid(alpha=0.3)
+    axes[-1].set_xlabel("t [s]")
+    axes[0].set_title(f"tracking error ({result.controller}, {result.integrator})")
+    fig.tight_layout()
+    return fig
+
+
+def plot_tcp_path(result: SimulationResult):
+    """Plot the TCP path in 3-D and in the floor plan (x0–y0), reference dashed; return the figure."""
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(11, 5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    ax2 = fig.add_subplot(1, 2, 2)
+    p, r = result.tcp, result.tcp_ref
+    ax3.plot(r[:, 0], r[:, 1], r[:, 2], "k--", lw=1.0, label="reference")
+    ax3.plot(p[:, 0], p[:, 1], p[:, 2], c="C1", lw=2.0, label="simulated")
+    ax3.scatter(*p[0], c="g", s=30, label="start")
+    ax3.scatter(*p[-1], c="r", s=30, label="end")
+    ax3.set_xlabel("x0 [m]")
+    ax3.set_ylabel("y0 [m]")
+    ax3.set_zlabel("z0 [m]")
+    ax3.legend(fontsize=8)
+    ax3.set_title("TCP path, 3-D")
+    ax2.plot(r[:, 0], r[:, 1], "k--", lw=1.0, label="reference")
+    ax2.plot(p[:, 0], p[:, 1], c="C1", lw=2.0, label="simulated")
+    ax2.plot(*p[0, :2], "go")
+    ax2.plot(*p[-1, :2], "ro")
+    ax2.plot(0.0, 0.0, "k+", ms=10)
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.set_xlabel("x0 [m]")
+    ax2.set_ylabel("y0 [m]")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8)
+    ax2.set_title("TCP path, floor plan (+ = column axis)")
+    fig.tight_layout()
+    return fig
