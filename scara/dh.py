@@ -8,7 +8,7 @@ Examples
 --------
 >>> import numpy as np
 >>> T = dh_fk([0, 0, 0, 0, 1.1])   # home pose, full stroke (the spec's published check)
->>> np.round(T[:3, 3], 6).tolist()
+>>> (np.round(T[:3, 3], 6) + 0.0).tolist()
 [0.9, 0.0, -0.04]
 """
 
@@ -28,7 +28,7 @@ def dh_transform(alpha: float, L: float, D: float, phi: float) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np
-    >>> np.round(dh_transform(np.pi / 2, 1.0, 2.0, 0.0), 12).tolist()
+    >>> (np.round(dh_transform(np.pi / 2, 1.0, 2.0, 0.0), 12) + 0.0).tolist()
     [[1.0, 0.0, 0.0, 1.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0]]
     """
     ca, sa, cp, sp = np.cos(alpha), np.sin(alpha), np.cos(phi), np.sin(phi)
@@ -90,8 +90,8 @@ def dh_fk(q, params: ScaraParameters | None = None) -> np.ndarray:
     --------
     >>> import numpy as np
     >>> T = dh_fk([0, 0, 0, 0, 1.1])
-    >>> np.round(T[:3, :3], 12).tolist()   # x and y turned by 180° about z
-    [[-1.0, -0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]
+    >>> (np.round(T[:3, :3], 12) + 0.0).tolist()   # x and y turned by 180° about z
+    [[-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]]
     """
     return dh_frames(q, params)[-1]
 

@@ -11,7 +11,7 @@ Examples
 >>> robot = load_robot()
 >>> robot.joint_names
 ('phi0', 'phi1', 'phi2', 'phi4', 'h3')
->>> np.round(robot.fk([0, 0, 0, 0, 1.1])[:3, 3], 9).tolist()
+>>> (np.round(robot.fk([0, 0, 0, 0, 1.1])[:3, 3], 9) + 0.0).tolist()
 [0.9, 0.0, -0.04]
 """
 
