@@ -1,0 +1,77 @@
+"""Backlash of one joint: a dead band of width ``b`` between motor (encoder) and link.
+
+The link follows the motor only when the motor pushes it (play operator): it stays put while
+``|q_motor − q_link| ≤ b/2`` and is dragged along otherwise, so the link lags by ``b/2`` behind the
+direction of the last motion and the TCP error flips at each velocity reversal. Hidden state, so the
+fit is output error (bounded nonlinear least squares on ``b``); the TCP contribution is
+``J_p,j(q) (q_link,j − q_j)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara.discrepancy.effects._kinematic import joints_moving_tcp, tcp_jacobian_columns
+from scara.discrepancy.effects.base import Effect
+
+
+def play_operator(q_motor: np.ndarray, width: float, q0: float | None = None) -> np.ndarray:
+    """Return the link position of a dead band of total ``width`` driven by ``q_motor`` (shape (n,)).
+
+    Examples
+    --------
+    >>> play_operator(np.array([0.0, 1.0, 2.0, 1.5, 0.0]), 1.0).tolist()
+    [0.0, 0.5, 1.5, 1.5, 0.5]
+    """
+    half = 0.5 * float(width)
+    out = np.empty_like(np.asarray(q_motor, dtype=float))
+    x = float(q_motor[0]) if q0 is None else float(q0)
+    for k, m in enumerate(q_motor):
+        if m - x > half:
+            x = m - half
+        elif x - m > half:
+            x = m + half
+        out[k] = x
+    return out
+
+
+class Backlash(Effect):
+    name = "backlash"
+    channels = ("tcp",)
+    parameter_names = ("width",)
+    units = {"width": "rad (m for a prismatic joint)"}
+    primary = ("width",)
+    linear = False
+    description = "joint/TCP position error that flips at each velocity reversal of one joint, dead band"
+
+    def available(self, ctx):
+        return ctx.has_tcp
+
+    def joints(self, ctx):
+        return joints_moving_tcp(ctx)
+
+    def bounds(self, ctx, joint):
+        j = ctx.joint_index(joint)
+        return {"width": (0.0, 0.005 if ctx.joint_kinds[j] == "prismatic" else float(np.radians(2.0)))}
+
+    def predict(self, ctx, data, joint, parameters):
+        j = ctx.joint_index(joint)
+        Jp = tcp_jacobian_columns(ctx, data)
+        dq = play_operator(data.q[:, j], parameters["width"]) - data.q[:, j]
+        return {"tcp": Jp[:, :, j] * dq[:, None]}
+
+    def initial_guesses(self, ctx, runs, joint):
+        hi = self.bounds(ctx, joint)["width"][1]
+        return [{"width": hi * f} for f in (0.05, 0.25, 0.6)]
+
+    def true_kinematics(self, motion, joint, parameters, joint_index):
+        j = joint_index
+        motion.q_link[:, j] = play_operator(motion.q_link[:, j], parameters["width"])
+
+    def default_parameters(self, robot, joint, rng):
+        j = list(robot.joint_names).index(joint)
+        prismatic = "Prismatic" in robot.model.joints[j + 1].shortname()
+        return {"width": float(rng.uniform(0.5, 1.0) * (0.002 if prismatic else np.radians(0.5)))}
+
+
+EFFECT = Backlash()

@@ -1,0 +1,167 @@
+"""The common shape of a candidate effect (spec/discrepancy.md, "Candidate effects").
+
+An effect says which residual channels it explains (``"tau"``: joint torques, shape (n, n_joints);
+``"tcp"``: TCP position, shape (n, 3)), on which joints it can sit, its parameters with physical
+bounds, and its model term: the *contribution* it adds to the nominal prediction, so that
+``measured ≈ nominal + contribution``. An effect that is linear in its parameters gives a
+regressor ``Y`` (``contribution = Y θ``) and is fitted by weighted linear least squares; an effect
+with hidden state (backlash, a flexible mode) gives ``predict`` only and is fitted by bounded
+nonlinear least squares (output error). ``true_plant`` is the generator's independent, full
+nonlinear version of the same physics (the workflow never calls it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class EffectContext:
+    """What every effect may use: the nominal robot and what the campaign measures."""
+
+    robot: object
+    joint_names: tuple[str, ...]
+    joint_kinds: tuple[str, ...]  # "revolute" | "prismatic"
+    has_tcp: bool
+    has_temperature: bool
+    cache: dict = field(default_factory=dict)
+
+    def joint_index(self, joint: str) -> int:
+        if joint not in self.joint_names:
+            raise ValueError(f"joint must be one of {list(self.joint_names)}, got {joint!r}")
+        return self.joint_names.index(joint)
+
+
+@dataclass
+class RunData:
+    """Decimated, filtered signals of one run and its current residuals.
+
+    ``q, v, a`` : (n, nj) zero-phase filtered measured motion; ``q_raw`` : (n, nj) measured encoder
+    values; ``residual`` : {"tau": (n, nj), "tcp": (n, 3)} measured minus model;
+    ``temperature`` : (n,) [°C] or None; ``reference_temperature`` [°C].
+    """
+
+    name: str
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    q_raw: np.ndarray
+    residual: dict
+    temperature: np.ndarray | None
+    reference_temperature: float
+    cache: dict = field(default_factory=dict)
+
+
+@dataclass
+class PlantMotion:
+    """The generator's true plant along one run at the full sample rate (see scara.discrepancy.generator).
+
+    ``q_link`` is the true joint (link) configuration, ``q_encoder`` what the encoders read,
+    ``tau_extra`` torques the motors supply on top of the rigid-body dynamics of ``robot_dynamics``,
+    ``robot_kinematics`` the model whose FK gives the true TCP.
+    """
+
+    t: np.ndarray
+    q_link: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    q_encoder: np.ndarray
+    tau_extra: np.ndarray
+    robot_dynamics: object
+    robot_kinematics: object
+    temperature: np.ndarray
+    reference_temperature: float
+
+
+class Effect:
+    """Base class of a candidate effect; subclasses set the class attributes and the model term."""
+
+    name: str = ""
+    #: Residual channels the effect changes.
+    channels: tuple[str, ...] = ("tau",)
+    #: True if the effect sits on one joint (the workflow tries every allowed joint).
+    per_joint: bool = True
+    parameter_names: tuple[str, ...] = ()
+    units: dict = {}
+    #: Parameters whose relative standard deviation must be small for acceptance.
+    primary: tuple[str, ...] = ()
+    linear: bool = True
+    description: str = ""
+    #: Note added to the report when the effect is named (e.g. what it cannot be told apart from).
+    caveat: str = ""
+
+    # ------------------------------------------------------------------ candidates and bounds
+    def joints(self, ctx: EffectContext) -> list[str | None]:
+        """Joints on which the effect is tried (``[None]`` for a whole-robot effect)."""
+        if not self.per_joint:
+            return [None]
+        return list(ctx.joint_names)
+
+    def available(self, ctx: EffectContext) -> bool:
+        """Whether the campaign measures a channel this effect shows in."""
+        return ("tau" in self.channels) or ("tcp" in self.channels and ctx.has_tcp)
+
+    def bounds(self, ctx: EffectContext, joint: str | None) -> dict[str, tuple[float, float]]:
+        """Physical bounds of each parameter (SI)."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ model term
+    def regressor(self, ctx: EffectContext, data: RunData, joint: str | None) -> dict[str, np.ndarray]:
+        """Return ``{channel: Y}`` with ``Y`` of shape (n, m_channel, n_params) (linear effects)."""
+        raise NotImplementedError
+
+    def theta_to_parameters(self, ctx, joint, theta, cov) -> tuple[dict, dict]:
+        """Return ``(parameters, standard_deviations)`` as named dicts from the fitted vector."""
+        sd = np.sqrt(np.clip(np.diag(cov), 0, None))
+        return (
+            {n: float(x) for n, x in zip(self.parameter_names, theta)},
+            {n: float(s) for n, s in zip(self.parameter_names, sd)},
+        )
+
+    def parameters_to_theta(self, ctx, joint, parameters: dict) -> np.ndarray:
+        return np.array([float(parameters[n]) for n in self.parameter_names])
+
+    def predict(self, ctx: EffectContext, data: RunData, joint: str | None, parameters: dict) -> dict[str, np.ndarray]:
+        """Return the contribution ``{channel: array}`` of the effect with these parameters."""
+        Y = self.regressor(ctx, data, joint)
+        theta = self.parameters_to_theta(ctx, joint, parameters)
+        return {ch: Yc @ theta for ch, Yc in Y.items()}
+
+    def initial_guesses(self, ctx, runs: list[RunData], joint) -> list[dict]:
+        """Starting points of the nonlinear fit (nonlinear effects)."""
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ generator side
+    def true_dynamics(self, plant: dict, joint: str | None, parameters: dict, joint_index: int | None) -> None:
+        """Change the generator's true plant before it is simulated (in place; default: nothing).
+
+        ``plant`` holds ``"robot"`` (the true rigid-body model), ``"torque_terms"`` (a list of
+        ``(t, q, v) -> τ`` joint torques added to the motors', e.g. friction with a minus sign) and
+        ``"reference_offset"`` (shape (nq,): the link follows the command plus this offset).
+        """
+
+    def true_kinematics(
+        self, motion: PlantMotion, joint: str | None, parameters: dict, joint_index: int | None
+    ) -> None:
+        """Change the simulated motion afterwards (link vs encoder, TCP model; in place; default: nothing)."""
+
+    def default_parameters(self, robot, joint: str | None, rng: np.random.Generator) -> dict:
+        """A plausible hidden value for the generator (amplitude well above the default noise)."""
+        raise NotImplementedError
+
+    def check_parameters(self, ctx, joint, parameters: dict) -> list[str]:
+        """Return the parameters outside their physical bounds (empty if plausible)."""
+        out = []
+        for n, (lo, hi) in self.bounds(ctx, joint).items():
+            x = parameters[n]
+            if not (lo <= x <= hi):
+                out.append(f"{n}={x:.4g} outside [{lo:.4g}, {hi:.4g}] {self.units.get(n, '')}")
+        return out
+
+
+def joint_unit(ctx_or_kind, joint_index: int | None = None, revolute: str = "rad", prismatic: str = "m") -> str:
+    kind = ctx_or_kind if isinstance(ctx_or_kind, str) else ctx_or_kind.joint_kinds[joint_index]
+    return prismatic if kind == "prismatic" else revolute

@@ -1,0 +1,61 @@
+"""Encoder offset of one joint: ``q_true = q_meas + Δq`` (a constant angle or length).
+
+Linearised about the measured motion: the TCP error is ``J_p,j(q) Δq`` (translational column of the
+TCP Jacobian) and the torque error ``∂τ_RNEA/∂q_j Δq`` (mostly the gravity torque), both linear in ``Δq``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from scara.discrepancy.effects.base import Effect
+
+
+class EncoderOffset(Effect):
+    name = "encoder_offset"
+    channels = ("tau", "tcp")
+    parameter_names = ("delta_q",)
+    units = {"delta_q": "rad (m for a prismatic joint)"}
+    primary = ("delta_q",)
+    description = "constant joint offset: TCP and gravity-torque errors consistent with a shifted q"
+
+    def bounds(self, ctx, joint):
+        j = ctx.joint_index(joint)
+        lim = 0.01 if ctx.joint_kinds[j] == "prismatic" else float(np.radians(5.0))
+        return {"delta_q": (-lim, lim)}
+
+    def regressor(self, ctx, data, joint):
+        j = ctx.joint_index(joint)
+        if "encoder_dq" not in data.cache:
+            model = ctx.robot.model
+            pdata = model.createData()
+            n, nv = len(data.t), model.nv
+            dtau = np.empty((n, nv, nv))
+            Jp = np.empty((n, 3, nv))
+            for k in range(n):
+                dtau_dq, _, _ = pin.computeRNEADerivatives(model, pdata, data.q[k], data.v[k], data.a[k])
+                dtau[k] = dtau_dq
+                if ctx.has_tcp:
+                    Jp[k] = pin.computeFrameJacobian(
+                        model, pdata, data.q[k], ctx.robot.tcp_frame_id, pin.LOCAL_WORLD_ALIGNED
+                    )[:3]
+            data.cache["encoder_dq"] = (dtau, Jp)
+        dtau, Jp = data.cache["encoder_dq"]
+        out = {"tau": dtau[:, :, j : j + 1]}
+        if ctx.has_tcp:
+            out["tcp"] = Jp[:, :, j : j + 1]
+        return out
+
+    def true_dynamics(self, plant, joint, parameters, joint_index):
+        # the controller tracks the encoder reading q_meas = q_true - Δq, so the link follows q_cmd + Δq
+        plant["reference_offset"][joint_index] += float(parameters["delta_q"])
+
+    def default_parameters(self, robot, joint, rng):
+        j = list(robot.joint_names).index(joint)
+        kind = robot.model.joints[j + 1].shortname()
+        scale = 0.002 if "Prismatic" in kind else float(np.radians(0.5))
+        return {"delta_q": float(rng.uniform(0.5, 1.5) * scale * rng.choice([-1.0, 1.0]))}
+
+
+EFFECT = EncoderOffset()

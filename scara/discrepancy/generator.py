@@ -1,0 +1,268 @@
+"""Synthetic measurement campaigns with one hidden effect (spec/discrepancy.md, "Testing on hidden effects").
+
+The true plant is the nominal course robot plus one hidden effect from the effects library (its
+``true_dynamics``/``true_kinematics``: the full nonlinear physics, independent of the fitted model
+terms), driven by exciting sequences of jerk-limited point-to-point moves
+(:func:`scara.trajectory.plan_ptp`) under a computed-torque controller that uses the *nominal*
+model (:func:`scara.simulate`, RK4 at the sample rate). Sensor noise (Gaussian) and quantisation are
+added, and the runs are written in the spec's format. The truth goes to a separate JSON file
+outside the campaign folder, which the workflow never reads.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from scara.discrepancy.effects import get_effect
+from scara.discrepancy.effects.base import PlantMotion
+from scara.measurements import FORMAT_VERSION, write_run
+
+#: Default sensor noise: standard deviations and quantisation steps (SI).
+DEFAULT_NOISE = {
+    "tau": 0.2,  # [N·m] (and [N] for h3), Gaussian, current-sensor noise
+    "tau_quantum": 0.01,
+    "q_quantum": 2 * np.pi / 2**20,  # 20-bit encoder [rad]; the stroke uses 1 µm
+    "q_quantum_prismatic": 1e-6,
+    "tcp": 1e-5,  # laser tracker [m]
+    "temperature": 0.05,  # [K]
+}
+REFERENCE_TEMPERATURE = 18.0
+
+
+class MoveSequence:
+    """Consecutive rest-to-rest moves with dwells: ``.duration`` [s] and ``.sample(t) -> (q, v, a)``."""
+
+    def __init__(self, moves, dwells):
+        self.moves = list(moves)
+        starts, t = [], 0.0
+        for m, d in zip(self.moves, dwells):
+            starts.append(t)
+            t += m.duration + d
+        self.starts = np.array(starts)
+        self.duration = t
+
+    def sample(self, t):
+        t_arr = np.atleast_1d(np.asarray(t, dtype=float))
+        k = np.clip(np.searchsorted(self.starts, t_arr, side="right") - 1, 0, len(self.moves) - 1)
+        n = len(self.moves[0].q_start)
+        q, v, a = (np.zeros((len(t_arr), n)) for _ in range(3))
+        for i in np.unique(k):
+            sel = k == i
+            qi, vi, ai = self.moves[i].sample(np.clip(t_arr[sel] - self.starts[i], 0.0, self.moves[i].duration))
+            q[sel], v[sel], a[sel] = qi, vi, ai
+        if np.ndim(t) == 0:
+            return q[0], v[0], a[0]
+        return q, v, a
+
+
+class _Shifted:
+    """A trajectory shifted by a constant joint offset (the link when encoders read ``q − Δq``)."""
+
+    def __init__(self, trajectory, offset):
+        self.trajectory, self.offset, self.duration = trajectory, np.asarray(offset), trajectory.duration
+
+    def sample(self, t):
+        q, v, a = self.trajectory.sample(t)
+        return q + self.offset, v, a
+
+
+def exciting_moves(robot, duration: float, rng: np.random.Generator, margin: float = 0.2) -> MoveSequence:
+    """Return random jerk-limited moves inside the joint limits (shrunk by ``margin`` of each range)."""
+    from scara.trajectory import plan_ptp
+
+    lo = robot.lower + margin * (robot.upper - robot.lower)
+    hi = robot.upper - margin * (robot.upper - robot.lower)
+    q = 0.5 * (lo + hi)
+    moves, dwells, total = [], [], 0.0
+    while total < duration:
+        goal = rng.uniform(lo, hi)
+        move = plan_ptp(q, goal)
+        dwell = float(rng.uniform(0.1, 0.4))
+        moves.append(move)
+        dwells.append(dwell)
+        total += move.duration + dwell
+        q = goal
+    return MoveSequence(moves, dwells)
+
+
+def _quantise(x, step):
+    return np.round(x / step) * step
+
+
+def _simulate_plant(robot, controller_robot, trajectory, dt, torque_terms, t_final):
+    """The one call site of the forward simulation (``scara.simulate``)."""
+    from scara.simulation import simulate
+
+    return simulate(
+        robot,
+        trajectory,
+        controller="computed_torque",
+        dt=dt,
+        tau_extra=list(torque_terms) or None,
+        torque_limit=np.inf,
+        controller_robot=controller_robot,
+        t_final=t_final,
+    )
+
+
+def generate_run(robot, effect, joint, parameters, duration, dt, rng, temperature, noise) -> dict:
+    """Simulate one run of the true plant and return the measured signals (noisy, quantised)."""
+    trajectory = exciting_moves(robot, duration, rng)
+    j = None if joint is None else list(robot.joint_names).index(joint)
+    plant = {"robot": robot, "torque_terms": [], "reference_offset": np.zeros(robot.nq)}
+    if effect is not None:
+        effect.true_dynamics(plant, joint, parameters, j)
+    reference = trajectory if not np.any(plant["reference_offset"]) else _Shifted(trajectory, plant["reference_offset"])
+    sim = _simulate_plant(plant["robot"], robot, reference, dt, plant["torque_terms"], duration)
+    t = sim.t
+    motion = PlantMotion(
+        t=t,
+        q_link=sim.q.copy(),
+        v=sim.v,
+        a=sim.a,
+        q_encoder=sim.q - plant["reference_offset"],
+        tau_extra=np.zeros_like(sim.q),
+        robot_dynamics=plant["robot"],
+        robot_kinematics=robot,
+        temperature=np.full(len(t), temperature),
+        reference_temperature=REFERENCE_TEMPERATURE,
+    )
+    if effect is not None:
+        effect.true_kinematics(motion, joint, parameters, j)
+    from scara.discrepancy.effects._kinematic import link_positions_fk
+
+    tcp = link_positions_fk(motion.robot_kinematics, motion.q_link)
+    q_cmd = trajectory.sample(t)[0]
+    prismatic = np.array(["Prismatic" in robot.model.joints[i + 1].shortname() for i in range(robot.nq)])
+    q_step = np.where(prismatic, noise["q_quantum_prismatic"], noise["q_quantum"])
+    q_meas = _quantise(motion.q_encoder, q_step)
+    tau = _quantise(sim.tau + rng.normal(0.0, noise["tau"], sim.tau.shape), noise["tau_quantum"])
+    tcp = tcp + rng.normal(0.0, noise["tcp"], tcp.shape)
+    temp = temperature + rng.normal(0.0, noise["temperature"], len(t))
+    return {"t": t, "q_cmd": q_cmd, "q": q_meas, "tau": tau, "tcp": tcp, "temperature": temp}
+
+
+def truth_path_for(out_dir) -> Path:
+    """Return the default truth file of a campaign folder: ``<folder>.truth.json`` next to it."""
+    out = Path(out_dir).resolve()
+    return out.with_name(out.name + ".truth.json")
+
+
+def generate_campaign(
+    out_dir,
+    effect: str | None = None,
+    joint: str | None = None,
+    parameters: dict | None = None,
+    runs: int = 4,
+    duration: float = 8.0,
+    seed: int = 0,
+    noise: dict | None = None,
+    dt: float = 1e-3,
+    truth_path=None,
+    robot=None,
+    force: bool = False,
+) -> dict:
+    """Write a synthetic campaign and its truth file; return the truth (a dict).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Campaign folder to create (must be new or empty unless ``force``).
+    effect : str or None
+        Hidden effect name (see :func:`scara.discrepancy.effects.effect_names`) or ``None``.
+    joint : str or None
+        Joint of a per-joint effect (default: chosen by ``seed``).
+    parameters : dict or None
+        Effect parameters (default: a plausible value drawn from ``seed``).
+    runs : int
+        Number of runs (>= 2). ``duration`` [s] per run; ``dt`` sample step [s].
+    noise : dict or None
+        Overrides of :data:`DEFAULT_NOISE`.
+    truth_path : path or None
+        Where the truth goes (default ``<out_dir>.truth.json``, outside the campaign folder).
+    """
+    from scara.robot import load_robot
+
+    if int(runs) < 2:
+        raise ValueError(f"runs must be >= 2 (fitting and held-out runs), got {runs!r}")
+    if not (0.5 <= float(duration) <= 600):
+        raise ValueError(f"duration must be in [0.5, 600] s, got {duration!r}")
+    if not (1e-4 <= float(dt) <= 5e-3):
+        raise ValueError(f"dt must be in [1e-4, 5e-3] s, got {dt!r}")
+    noise_all = dict(DEFAULT_NOISE)
+    unknown = set(noise or {}) - set(DEFAULT_NOISE)
+    if unknown:
+        raise ValueError(f"noise keys must be among {sorted(DEFAULT_NOISE)}, got {sorted(unknown)}")
+    noise_all.update(noise or {})
+    robot = robot or load_robot()
+    rng = np.random.default_rng(seed)
+    eff = None if effect is None else get_effect(effect)
+    if eff is not None and eff.per_joint:
+        from scara.discrepancy.effects.base import EffectContext
+
+        kinds = tuple(
+            "prismatic" if "Prismatic" in robot.model.joints[i + 1].shortname() else "revolute" for i in range(robot.nq)
+        )
+        ctx = EffectContext(robot, tuple(robot.joint_names), kinds, True, True)
+        allowed = eff.joints(ctx)
+        joint = joint if joint is not None else str(rng.choice(allowed))
+        if joint not in allowed:
+            raise ValueError(f"joint must be one of {allowed} for {effect}, got {joint!r}")
+    elif eff is not None and joint is not None:
+        raise ValueError(f"joint must be None for the whole-robot effect {effect!r}, got {joint!r}")
+    if eff is not None:
+        params = dict(parameters) if parameters is not None else eff.default_parameters(robot, joint, rng)
+        missing = set(eff.parameter_names) - set(params)
+        if missing:
+            raise ValueError(f"parameters for {effect} need {list(eff.parameter_names)}, missing {sorted(missing)}")
+    else:
+        params = {}
+    out = Path(out_dir).resolve()
+    if out.exists() and any(out.iterdir()) and not force:
+        raise ValueError(f"out_dir {str(out)!r} is not empty; choose a new folder or pass force=True")
+    out.mkdir(parents=True, exist_ok=True)
+    truth_file = Path(truth_path).resolve() if truth_path is not None else truth_path_for(out)
+    if out == truth_file.parent or out in truth_file.parents:
+        raise ValueError(f"truth_path must be outside the campaign folder {str(out)!r}")
+    temperatures = REFERENCE_TEMPERATURE + rng.uniform(2.0, 14.0, int(runs))
+    for k in range(int(runs)):
+        data = generate_run(
+            robot, eff, joint, params, float(duration), float(dt), rng, float(temperatures[k]), noise_all
+        )
+        meta = {
+            "robot": "scara",
+            "format": FORMAT_VERSION,
+            "controller": {"name": "computed_torque", "natural_frequency_rad_s": 50.0, "damping_ratio": 1.0},
+            "reference_temperature": REFERENCE_TEMPERATURE,
+            "payload_kg": 0.0,
+            "notes": f"synthetic run {k} of scara make-campaign (seed {seed})",
+        }
+        write_run(
+            out,
+            f"run_{k:03d}",
+            data["t"],
+            data["q_cmd"],
+            data["q"],
+            data["tau"],
+            robot.joint_names,
+            meta,
+            tcp=data["tcp"],
+            temperature=data["temperature"],
+        )
+    truth = {
+        "campaign": str(out),
+        "effect": effect,
+        "joint": joint,
+        "parameters": params,
+        "noise": {k: float(v) for k, v in noise_all.items()},
+        "runs": int(runs),
+        "duration": float(duration),
+        "seed": int(seed),
+    }
+    truth_file.parent.mkdir(parents=True, exist_ok=True)
+    truth_file.write_text(json.dumps(truth, indent=2) + "\n")
+    truth["truth_path"] = str(truth_file)
+    return truth
