@@ -28,6 +28,13 @@ exists, so every ``T`` at or above the minimum has exactly one ``v``: the quadra
 first branch, the small root of a cubic in ``sqrt(v)`` in the second. A stretched profile
 therefore cruises below ``v_max`` and its case reads ``"v_max_not_reached"`` or ``"no_limit_reached"``.
 
+Comparison with Ruckig (``tests/test_trajectory_ruckig.py``): Ruckig synchronises to the largest
+of the joints' minimum durations unless that duration falls into a *blocked interval* of another
+joint (a range of durations no profile can realise, which appears for moves starting or ending in
+motion). Rest-to-rest moves have none, since ``T(v)`` above covers every duration from the
+minimum up, so Ruckig's synchronised duration equals ours; and its synchronised profiles for
+the faster joints are the same reduced-velocity profiles (positions agree to ~1e-13).
+
 Examples
 --------
 >>> p = seven_phase_profile(0.5, v_max=2.0, a_max=5.0, j_max=50.0)
@@ -66,6 +73,19 @@ CASES = (
 
 #: Relative tolerance for "limit reached" and for a requested duration below the minimum by rounding only.
 _REL_TOL = 1e-12
+
+
+_CASE_FROM_FLAGS = {
+    (True, True): CASE_BOTH_LIMITS_REACHED,
+    (False, True): CASE_A_MAX_NOT_REACHED,
+    (True, False): CASE_V_MAX_NOT_REACHED,
+    (False, False): CASE_NO_LIMIT_REACHED,
+}
+
+
+def _case_from_limits_reached(a_max_reached: bool, v_max_reached: bool) -> str:
+    """Return the case name of the course's analysis from the two flags."""
+    return _CASE_FROM_FLAGS[(a_max_reached, v_max_reached)]
 
 
 def _positive(value, name: str, allow_zero: bool = False) -> float:
@@ -115,6 +135,15 @@ class Profile:
         self.v_max, self.a_max, self.j_max = float(v_max), float(a_max), float(j_max)
         self.case = case
         self.duration = sum(self._durations)
+
+    @classmethod
+    def _from_floats(cls, durations: tuple, jerks: tuple, distance, v_max, a_max, j_max, case) -> Profile:
+        """Build without conversions or checks (inputs already 7-tuples of floats): the planner's fast path."""
+        self = cls.__new__(cls)
+        self._durations, self._jerks, self.distance, self.case = durations, jerks, distance, case
+        self.v_max, self.a_max, self.j_max = v_max, a_max, j_max
+        self.duration = sum(durations)
+        return self
 
     @cached_property
     def durations(self) -> np.ndarray:
@@ -222,16 +251,22 @@ def _stretched_peak_velocity(distance: float, duration: float, v_min_time: float
         b = duration - a_max / j_max
         disc = max(b * b - 4 * distance / a_max, 0.0)
         return 2 * distance / (b + math.sqrt(disc))  # = a/2·(b - sqrt(disc)), without cancellation
-    # T = D/u² + 2u/sqrt(j) with u = sqrt(v): f(u) = 2u³/sqrt(j) - T·u² + D = 0, root in (0, T·sqrt(j)/4]
+    # T = D/u² + 2u/sqrt(j) with u = sqrt(v):  u³ + b·u² + c = 0 with b = -T·sqrt(j)/2, c = D·sqrt(j)/2.
+    # Its roots are u1 < 0 < u2 <= T·sqrt(j)/4 < u3 (the product is -c < 0, f(0) = c > 0 and the
+    # cruise condition is u <= T·sqrt(j)/4); u2 by the trigonometric formula (three real roots),
+    # then Newton steps to polish the last bits.
     sj = math.sqrt(j_max)
-    u_hi = min(math.sqrt(v_min_time), duration * sj / 4)
-    u = min(u_hi, math.sqrt(distance / duration))  # f > 0 at 0, the root lies below; start near D/T
-    for _ in range(60):  # Newton from below is monotone for this convex-then-concave f on [0, T·sqrt(j)/3]
-        f = 2 * u**3 / sj - duration * u * u + distance
-        df = 6 * u * u / sj - 2 * duration * u
-        step = f / df
+    b = -duration * sj / 2
+    c = distance * sj / 2
+    p = -b * b / 3  # depressed cubic x³ + p·x + q = 0 with u = x - b/3
+    q = 2 * b**3 / 27 + c
+    r = math.sqrt(-p / 3)
+    phi = math.acos(max(-1.0, min(1.0, 3 * q / (2 * p * r))))
+    u = 2 * r * math.cos(phi / 3 - 2 * math.pi / 3) - b / 3  # k = 1 of x_k = 2r·cos(phi/3 - 2πk/3): the middle root
+    for _ in range(8):  # the formula cancels for long stretches (u << T·sqrt(j)): Newton recovers the digits
+        step = (u * u * (u + b) + c) / (u * (3 * u + 2 * b))
         u -= step
-        if abs(step) <= 1e-16 * u:
+        if abs(step) <= 4e-16 * u:
             break
     return min(u * u, v_min_time)
 
@@ -279,12 +314,16 @@ def seven_phase_profile(distance, v_max, a_max, j_max, duration=None) -> Profile
     a_max = _positive(a_max, "a_max")
     j_max = _positive(j_max, "j_max")
     T = None if duration is None else _positive(duration, "duration", allow_zero=True)
+    return _seven_phase_profile(d, v_max, a_max, j_max, T)
+
+
+def _seven_phase_profile(d: float, v_max: float, a_max: float, j_max: float, T: float | None) -> Profile:
+    """:func:`seven_phase_profile` without the input checks (floats, limits > 0, ``T`` None or >= 0)."""
     D, sign = abs(d), (1.0 if d >= 0 else -1.0)
     if D == 0.0:
         durations = (0.0, 0.0, 0.0, T or 0.0, 0.0, 0.0, 0.0)
-        return Profile(
-            durations, (j_max, 0.0, -j_max, 0.0, -j_max, 0.0, j_max), 0.0, v_max, a_max, j_max, CASE_ZERO_DISTANCE
-        )
+        jerks = (j_max, 0.0, -j_max, 0.0, -j_max, 0.0, j_max)
+        return Profile._from_floats(durations, jerks, 0.0, v_max, a_max, j_max, CASE_ZERO_DISTANCE)
     v = _minimum_time_peak_velocity(D, v_max, a_max, j_max)
     t_j, t_a, t_v = _durations_from_peak_velocity(D, v, a_max, j_max)
     t_min = 4 * t_j + 2 * t_a + t_v
@@ -298,16 +337,10 @@ def seven_phase_profile(distance, v_max, a_max, j_max, duration=None) -> Profile
             v = _stretched_peak_velocity(D, T, v, a_max, j_max)
             t_j, t_a, _ = _durations_from_peak_velocity(D, v, a_max, j_max)
             t_v = max(T - 4 * t_j - 2 * t_a, 0.0)  # the cruise takes the rest: the sum is T up to rounding
-    a_reached = t_j * j_max >= a_max * (1 - _REL_TOL)
-    v_reached = v >= v_max * (1 - _REL_TOL)
-    case = {
-        (True, True): CASE_BOTH_LIMITS_REACHED,
-        (False, True): CASE_A_MAX_NOT_REACHED,
-        (True, False): CASE_V_MAX_NOT_REACHED,
-        (False, False): CASE_NO_LIMIT_REACHED,
-    }[(a_reached, v_reached)]
+    case = _case_from_limits_reached(t_j * j_max >= a_max * (1 - _REL_TOL), v >= v_max * (1 - _REL_TOL))
     js = sign * j_max
-    return Profile((t_j, t_a, t_j, t_v, t_j, t_a, t_j), (js, 0.0, -js, 0.0, -js, 0.0, js), d, v_max, a_max, j_max, case)
+    durations, jerks = (t_j, t_a, t_j, t_v, t_j, t_a, t_j), (js, 0.0, -js, 0.0, -js, 0.0, js)
+    return Profile._from_floats(durations, jerks, d, v_max, a_max, j_max, case)
 
 
 # ----------------------------------------------------------------------------- multi-axis PTP
@@ -315,11 +348,41 @@ def seven_phase_profile(distance, v_max, a_max, j_max, duration=None) -> Profile
 
 @dataclass(frozen=True)
 class MotionLimits:
-    """Per-joint motion limits, each shape (n,), [unit/s, unit/s², unit/s³] (symmetric)."""
+    """Per-joint motion limits (symmetric), checked on construction.
 
-    v_max: tuple[float, ...]
-    a_max: tuple[float, ...]
-    j_max: tuple[float, ...]
+    Attributes
+    ----------
+    v_max, a_max, j_max : tuple of float, length n, or float (the same for every joint)
+        [rad/s or m/s], [rad/s² or m/s²], [rad/s³ or m/s³]; finite and > 0.
+
+    Examples
+    --------
+    >>> MotionLimits.from_params().j_max
+    (50.0, 50.0, 50.0, 50.0, 20.0)
+    >>> MotionLimits(1.0, 2.0, [3.0, 0.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: limits.j_max[1] must be finite and > 0, got 0.0
+    """
+
+    v_max: tuple[float, ...] | float
+    a_max: tuple[float, ...] | float
+    j_max: tuple[float, ...] | float
+
+    def __post_init__(self):
+        for key in ("v_max", "a_max", "j_max"):
+            value = getattr(self, key)
+            if np.ndim(value) == 0:
+                object.__setattr__(self, key, _positive(value, f"limits.{key}"))
+                continue
+            try:
+                values = [float(x) for x in np.asarray(value, dtype=float).ravel()]
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"limits.{key} must be a number or a sequence of numbers, got {value!r}") from exc
+            names = JOINT_NAMES if len(values) == N_JOINTS else tuple(str(i) for i in range(len(values)))
+            for name, x in zip(names, values):
+                _positive(x, f"limits.{key}[{name}]")
+            object.__setattr__(self, key, tuple(values))
 
     @classmethod
     def from_params(cls, params: ScaraParameters | None = None) -> MotionLimits:
@@ -327,30 +390,38 @@ class MotionLimits:
         p = params or ScaraParameters()
         return cls(tuple(p.v_max), tuple(p.a_max), tuple(p.j_max))
 
+    def for_joints(self, n: int) -> MotionLimits:
+        """Return the limits with every field a tuple of length ``n`` (scalars repeated)."""
+        out = {}
+        for key in ("v_max", "a_max", "j_max"):
+            value = getattr(self, key)
+            if isinstance(value, float):
+                value = (value,) * n
+            elif len(value) != n:
+                raise ValueError(f"limits.{key} must have {n} entries (one per joint), got {len(value)}")
+            out[key] = value
+        return MotionLimits(**out)
+
+
+_COURSE_LIMITS = MotionLimits.from_params()
+
 
 def _as_limits(limits, n: int) -> MotionLimits:
     if limits is None:
-        limits = MotionLimits.from_params()
-    elif isinstance(limits, dict):
+        if n != N_JOINTS:
+            raise ValueError(f"limits must be given for {n} joints (the default course limits are for 5)")
+        return _COURSE_LIMITS
+    if isinstance(limits, dict):
         missing = {"v_max", "a_max", "j_max"} - set(limits)
         if missing:
             raise ValueError(f"limits must have keys v_max, a_max, j_max; missing {sorted(missing)}")
         limits = MotionLimits(limits["v_max"], limits["a_max"], limits["j_max"])
     elif not isinstance(limits, MotionLimits):
         raise ValueError(f"limits must be None, a MotionLimits or a dict with v_max, a_max, j_max; got {limits!r}")
-    out = {}
-    names = JOINT_NAMES if n == N_JOINTS else tuple(str(i) for i in range(n))
-    for key in ("v_max", "a_max", "j_max"):
-        try:
-            arr = np.broadcast_to(np.asarray(getattr(limits, key), dtype=float), (n,))
-        except (TypeError, ValueError) as exc:
-            raise ValueError(
-                f"limits.{key} must be a number or have {n} entries, got {getattr(limits, key)!r}"
-            ) from exc
-        for i in range(n):
-            _positive(float(arr[i]), f"limits.{key}[{names[i]}]")
-        out[key] = tuple(float(x) for x in arr)
-    return MotionLimits(**out)
+    if isinstance(limits.v_max, tuple) and isinstance(limits.a_max, tuple) and isinstance(limits.j_max, tuple):
+        if len(limits.v_max) == len(limits.a_max) == len(limits.j_max) == n:
+            return limits
+    return limits.for_joints(n)
 
 
 class JointTrajectory:
@@ -436,13 +507,11 @@ class JointTrajectory:
 
 
 def _plan_seven_phase(q_start, q_goal, limits: MotionLimits) -> JointTrajectory:
-    dq = q_goal - q_start
-    mins = [seven_phase_profile(dq[i], limits.v_max[i], limits.a_max[i], limits.j_max[i]) for i in range(len(dq))]
+    # inputs are checked already: plan with the unchecked core, the slowest joint keeps its profile
+    per_joint = list(zip((q_goal - q_start).tolist(), limits.v_max, limits.a_max, limits.j_max))
+    mins = [_seven_phase_profile(d, v, a, j, None) for d, v, a, j in per_joint]
     T = max(p.duration for p in mins)
-    profiles = [
-        seven_phase_profile(dq[i], limits.v_max[i], limits.a_max[i], limits.j_max[i], duration=T)
-        for i in range(len(dq))
-    ]
+    profiles = [m if m.duration == T else _seven_phase_profile(*pj, T) for m, pj in zip(mins, per_joint)]
     return JointTrajectory(q_start, q_goal, profiles, limits, "seven_phase", [p.duration for p in mins])
 
 
@@ -478,14 +547,7 @@ def _profile_from_ruckig(prof, limits: MotionLimits, i: int) -> Profile:
     if distance == 0:
         case = CASE_ZERO_DISTANCE
     else:
-        a_r = a >= limits.a_max[i] * (1 - 1e-9)
-        v_r = v >= limits.v_max[i] * (1 - 1e-9)
-        case = {
-            (True, True): CASE_BOTH_LIMITS_REACHED,
-            (False, True): CASE_A_MAX_NOT_REACHED,
-            (True, False): CASE_V_MAX_NOT_REACHED,
-            (False, False): CASE_NO_LIMIT_REACHED,
-        }[(a_r, v_r)]
+        case = _case_from_limits_reached(a >= limits.a_max[i] * (1 - 1e-9), v >= limits.v_max[i] * (1 - 1e-9))
     return Profile(durations, jerks, distance, limits.v_max[i], limits.a_max[i], limits.j_max[i], case)
 
 
@@ -500,7 +562,8 @@ def plan_ptp(q_start, q_goal, limits=None, method: str = "seven_phase") -> Joint
 
     Every joint gets a seven-phase profile; the common duration is the largest of the joints'
     minimum durations and the faster joints are stretched to it (lower peak velocity, same
-    ``a_max``, ``j_max``).
+    ``a_max``, ``j_max``; see the module docstring). With ``method="ruckig"`` the library plans
+    the same move (its profiles are stored per joint; ``ruckig_trajectory`` keeps its object).
 
     Parameters
     ----------

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import collections
 import math
+import types
 
 import numpy as np
 import pytest
@@ -160,7 +161,7 @@ def test_plan_ptp_ruckig_method_matches_the_library():
 
 
 def test_ruckig_trajectory_translates_library_errors():
-    zero_jerk = MotionLimits((1.0,), (1.0,), (0.0,))  # bypasses our own validation on purpose
+    zero_jerk = types.SimpleNamespace(v_max=(1.0,), a_max=(1.0,), j_max=(0.0,))  # not a (checked) MotionLimits
     with pytest.raises(ValueError, match="Ruckig rejected the input"):
         ruckig_trajectory([0.0], [1.0], zero_jerk)
 
