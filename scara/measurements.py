@@ -397,13 +397,16 @@ def _load_run(csv_path: Path, joint_names, joint_kinds: dict, cutoff_hz: float) 
         return None, [f"{csv_path.name}: too few samples: {data.shape[0]} rows, at least {MIN_SAMPLES} needed"]
     bad = np.argwhere(~np.isfinite(data))
     for r, c in bad[:20]:
-        problems.append(f"{csv_path.name}: row {r + 2}, column {header[c]!r}: {data[r, c]} (NaN/inf not allowed)")
+        problems.append(
+            f"{csv_path.name}: row {r + 2}, column {header[c]!r}: {float(data[r, c])} (NaN/inf not allowed)"
+        )
     col = {h: k for k, h in enumerate(header)}
     t = data[:, col["t"]]
     steps = np.diff(t)
     for r in np.flatnonzero(~(steps > 0))[:20]:
         problems.append(
-            f"{csv_path.name}: row {r + 3}, column 't': time {t[r + 1]!r} is not after the previous row's {t[r]!r}"
+            f"{csv_path.name}: row {r + 3}, column 't': time {float(t[r + 1])!r} "
+            f"is not after the previous row's {float(t[r])!r}"
         )
     if problems:
         return None, problems
