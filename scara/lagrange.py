@@ -869,3 +869,29 @@ class LagrangeModel:
         Mb = self._call(f"mass_matrix_{self._body(body)}", qs)
         out = 0.5 * np.einsum("ni,nij,nj->n", vs, Mb, vs)
         return float(out[0]) if single else out
+
+
+def compare_with_robot(model: LagrangeModel, robot, n_samples: int = 1000, seed: int = 0) -> dict[str, float]:
+    """Return the largest relative differences of ``model`` and Pinocchio on random samples.
+
+    Samples: ``q`` uniform in the joint limits, ``v`` uniform within the velocity limits, ``a``
+    uniform in ±5 (SI). Keys ``inverse_dynamics`` (vs RNEA), ``mass_matrix`` (CRBA),
+    ``coriolis_matrix``, ``gravity_torques``; each value is ``max |ours − ref| / max |ref|`` per sample.
+    """
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(robot.lower, robot.upper, size=(n_samples, N_JOINTS))
+    v = rng.uniform(-1, 1, size=(n_samples, N_JOINTS)) * robot.velocity_limit
+    a = rng.uniform(-5, 5, size=(n_samples, N_JOINTS))
+    pairs = {
+        "inverse_dynamics": (model.inverse_dynamics(q, v, a), [robot.inverse_dynamics(*s) for s in zip(q, v, a)]),
+        "mass_matrix": (model.mass_matrix(q), [robot.mass_matrix(x) for x in q]),
+        "coriolis_matrix": (model.coriolis_matrix(q, v), [robot.coriolis_matrix(x, y) for x, y in zip(q, v)]),
+        "gravity_torques": (model.gravity_torques(q), [robot.gravity_torques(x) for x in q]),
+    }
+    out = {}
+    for name, (ours, ref) in pairs.items():
+        ref = np.asarray(ref)
+        axes = tuple(range(1, ref.ndim))
+        scale = np.abs(ref).max(axis=axes, keepdims=True) + 1e-300
+        out[name] = float((np.abs(ours - ref) / scale).max())
+    return out
