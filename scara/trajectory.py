@@ -539,16 +539,64 @@ def ruckig_trajectory(q_start, q_goal, limits: MotionLimits, minimum_duration: f
     return traj
 
 
-def _profile_from_ruckig(prof, limits: MotionLimits, i: int) -> Profile:
-    durations, jerks = list(prof.t), list(prof.j)
-    distance = float(prof.p[-1] - prof.p[0])
-    v = max(abs(x) for x in prof.v)
-    a = max(abs(x) for x in prof.a)
+def profile_from_phases(durations, jerks, v_max=None, a_max=None, j_max=None) -> Profile:
+    """Return the rest-to-rest :class:`Profile` made of seven given phases (e.g. Ruckig's).
+
+    Parameters
+    ----------
+    durations : array_like, shape (7,), [s]
+        Phase durations, finite and >= 0.
+    jerks : array_like, shape (7,), [unit/s³]
+        Constant jerk of each phase, finite. Starting at rest at 0, the phases must end at rest.
+    v_max, a_max, j_max : float or None
+        Limits the profile was planned with (for :attr:`Profile.case`); ``None``: the profile's
+        own peak values.
+
+    Returns
+    -------
+    Profile
+        ``distance`` is the integral of the phases.
+
+    Examples
+    --------
+    >>> p = profile_from_phases([0.1, 0.3, 0.1, 1.0, 0.1, 0.3, 0.1], [50, 0, -50, 0, -50, 0, 50], 2.0, 5.0, 50.0)
+    >>> round(p.distance, 12), p.case
+    (3.0, 'both_limits_reached')
+    """
+    arrays = []
+    for name, value in (("durations", durations), ("jerks", jerks)):
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name} must be 7 numbers, got {value!r}") from exc
+        if arr.shape != (7,) or not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be 7 finite numbers, got {value!r}")
+        arrays.append(arr)
+    if np.any(arrays[0] < 0):
+        raise ValueError(f"durations must be >= 0, got {arrays[0].tolist()}")
+    probe = Profile(arrays[0], arrays[1], 0.0, 1.0, 1.0, 1.0, CASE_ZERO_DISTANCE)
+    _, state = probe._integrated
+    peak_v, peak_a = probe.peak_velocity, probe.peak_acceleration
+    peak_j = float(np.abs(arrays[1][arrays[0] > 0]).max(initial=0.0))
+    scale = 1e-8 * (peak_v + peak_a * probe.duration) + 1e-300
+    if abs(state[1, -1]) > scale or abs(state[2, -1]) > 1e-8 * (peak_a + peak_j * probe.duration) + 1e-300:
+        raise ValueError(
+            f"the phases must end at rest, but they end with velocity {state[1, -1]:.3g} and "
+            f"acceleration {state[2, -1]:.3g} (check the signs of jerks)"
+        )
+    distance = float(state[0, -1])
+    v_max = peak_v if v_max is None else _positive(v_max, "v_max")
+    a_max = peak_a if a_max is None else _positive(a_max, "a_max")
+    j_max = peak_j if j_max is None else _positive(j_max, "j_max")
     if distance == 0:
         case = CASE_ZERO_DISTANCE
     else:
-        case = _case_from_limits_reached(a >= limits.a_max[i] * (1 - 1e-9), v >= limits.v_max[i] * (1 - 1e-9))
-    return Profile(durations, jerks, distance, limits.v_max[i], limits.a_max[i], limits.j_max[i], case)
+        case = _case_from_limits_reached(peak_a >= a_max * (1 - 1e-9), peak_v >= v_max * (1 - 1e-9))
+    return Profile(arrays[0], arrays[1], distance, v_max, a_max, j_max, case)
+
+
+def _profile_from_ruckig(prof, limits: MotionLimits, i: int) -> Profile:
+    return profile_from_phases(prof.t, prof.j, limits.v_max[i], limits.a_max[i], limits.j_max[i])
 
 
 def _plan_ruckig(q_start, q_goal, limits: MotionLimits) -> JointTrajectory:

@@ -24,6 +24,7 @@ from scara.trajectory import (
     CASES,
     MotionLimits,
     plan_ptp,
+    profile_from_phases,
     seven_phase_profile,
 )
 
@@ -360,3 +361,33 @@ def test_course_move_goes_from_home_to_the_task3_pose():
     np.testing.assert_array_equal(v0, 0.0)
     np.testing.assert_array_equal(v1, 0.0)
     np.testing.assert_allclose([p.duration for p in traj.profiles], traj.duration, rtol=1e-13)
+
+
+# ----------------------------------------------------------------------------- profile_from_phases
+
+
+def test_profile_from_phases_round_trip():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        d = rng.choice([-1, 1]) * 10 ** rng.uniform(-4, 1)
+        p = seven_phase_profile(d, V, A, J, duration=None if rng.random() < 0.5 else 4.0 + rng.random())
+        q = profile_from_phases(p.durations, p.jerks, V, A, J)
+        np.testing.assert_allclose(q.distance, d, rtol=1e-12)
+        assert q.case == p.case
+        t = np.linspace(-0.5, p.duration + 0.5, 301)
+        for x, y in zip(p.sample(t), q.sample(t)):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * max(1.0, abs(d)))
+
+
+def test_profile_from_phases_rejects_bad_phases():
+    good_t, good_j = [0.1, 0.3, 0.1, 1.0, 0.1, 0.3, 0.1], [50, 0, -50, 0, -50, 0, 50]
+    with pytest.raises(ValueError, match="must end at rest"):
+        profile_from_phases(good_t, [50, 0, -50, 0, 50, 0, -50])
+    with pytest.raises(ValueError, match="durations must be 7 finite numbers"):
+        profile_from_phases(good_t[:6], good_j[:6])
+    with pytest.raises(ValueError, match="durations must be >= 0"):
+        profile_from_phases([-0.1, *good_t[1:]], good_j)
+    with pytest.raises(ValueError, match="jerks must be 7 finite numbers"):
+        profile_from_phases(good_t, [np.nan, *good_j[1:]])
+    p = profile_from_phases(good_t, good_j)  # limits default to the peaks: both reached
+    assert p.case == CASE_BOTH_LIMITS_REACHED and p.v_max == pytest.approx(2.0) and p.j_max == 50.0
