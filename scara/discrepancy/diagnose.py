@@ -343,6 +343,42 @@ def _robot_for(campaign, robot):
     return load_robot()
 
 
+def robot_from_urdf(path=None, tcp_frame: str | None = None):
+    """Return the nominal model: the course robot (``path=None``) or any URDF.
+
+    ``tcp_frame`` defaults to ``"tcp"`` if the URDF has it, else its last frame. Mesh files are looked
+    up next to the URDF and in example-robot-data's share folder.
+    """
+    from pathlib import Path
+
+    import pinocchio as pin
+
+    from scara.robot import Robot, load_robot
+
+    if path is None:
+        return load_robot()
+    urdf = Path(path).expanduser().resolve()
+    if not urdf.is_file():
+        raise ValueError(f"urdf {str(urdf)!r} does not exist")
+    text = urdf.read_text()
+    if tcp_frame is None:
+        model = pin.buildModelFromXML(text)
+        tcp_frame = "tcp" if model.existFrame("tcp") else model.frames[len(model.frames) - 1].name
+    dirs = [urdf.parent] + list(urdf.parents)[:4]
+    try:
+        import example_robot_data
+
+        dirs.append(Path(example_robot_data.getModelPath("panda_description/urdf/panda.urdf")).parent)
+    except Exception:  # noqa: BLE001 - optional location of meshes only
+        pass
+    from scara.robot import load_robot as _course  # the course URDF keeps its parameters
+
+    course = _course()
+    if text == course.urdf_text:
+        return course
+    return Robot(text, params=None, tcp_frame=tcp_frame, source=str(urdf), package_dirs=dirs)
+
+
 def diagnose(
     campaign,
     robot=None,

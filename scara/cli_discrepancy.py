@@ -1,0 +1,111 @@
+"""CLI commands ``scara make-campaign`` and ``scara diagnose`` (the model-discrepancy workflow)."""
+
+from __future__ import annotations
+
+import json
+
+
+def _parse_pairs(pairs, name):
+    out = {}
+    for p in pairs or []:
+        if "=" not in p:
+            raise ValueError(f"{name} entries must look like key=value, got {p!r}")
+        k, v = p.split("=", 1)
+        try:
+            out[k.strip()] = float(v)
+        except ValueError as exc:
+            raise ValueError(f"{name} {k!r} must be a number, got {v!r}") from exc
+    return out
+
+
+def _cmd_make_campaign(args) -> int:
+    from scara.measurements import generate_campaign
+
+    effect = None if args.effect in (None, "none") else args.effect
+    truth = generate_campaign(
+        args.out_dir,
+        effect=effect,
+        joint=args.joint,
+        parameters=_parse_pairs(args.param, "--param") or None,
+        runs=args.runs,
+        duration=args.duration,
+        seed=args.seed,
+        noise=_parse_pairs(args.noise, "--noise") or None,
+        dt=args.dt,
+        truth_path=args.truth,
+        force=args.force,
+    )
+    print(f"wrote {args.runs} runs to {truth['campaign']}")
+    print(f"truth (not read by `scara diagnose`): {truth['truth_path']}")
+    return 0
+
+
+def _cmd_diagnose(args) -> int:
+    from pathlib import Path
+
+    from scara.discrepancy.diagnose import Thresholds, diagnose, joint_kinds, robot_from_urdf
+    from scara.discrepancy.report import write_report
+    from scara.measurements import load_campaign
+    from scara.output import OutputFolderError
+
+    out = Path(args.out).expanduser().resolve()
+    campaign_dir = Path(args.campaign_dir).expanduser().resolve()
+    if out == campaign_dir or campaign_dir in out.parents:
+        raise OutputFolderError(f"--out {str(out)!r} is inside the campaign folder {str(campaign_dir)!r}; refusing")
+    if (out / "report.md").exists() and not args.force:
+        raise OutputFolderError(f"--out {str(out)!r} already holds a report.md; pass --force to overwrite it")
+    robot = robot_from_urdf(args.urdf, tcp_frame=args.tcp_frame)
+    kinds = dict(zip(robot.joint_names, joint_kinds(robot)))
+    campaign = load_campaign(campaign_dir, joint_names=robot.joint_names, joint_kinds=kinds, cutoff_hz=args.cutoff)
+    diag = diagnose(
+        campaign,
+        robot=robot,
+        heldout=args.heldout,
+        max_effects=args.max_effects,
+        thresholds=Thresholds(heldout_reduction=args.min_heldout_reduction),
+        effects=args.effects,
+        progress=not args.no_progress,
+    )
+    report = write_report(diag, out, campaign_path=campaign_dir, force=args.force)
+    print(f"result: {diag.summary}")
+    for c in diag.channels:
+        b, a = diag.rms_before[c], diag.rms_after[c]
+        print(f"  {c:>14}: held-out RMS {b:.4g} -> {a:.4g} ({100 * (1 - a / b) if b else 0:.1f} % smaller)")
+    print(f"report: {report}")
+    if args.json:
+        print(json.dumps(diag.as_json()["effects"], indent=2))
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``make-campaign`` and ``diagnose`` to the ``scara`` command."""
+    from scara.measurements import DEFAULT_CUTOFF_HZ
+
+    p = sub.add_parser("make-campaign", help="write a synthetic measurement campaign with one hidden effect")
+    p.add_argument("out_dir", help="campaign folder to create")
+    p.add_argument("--effect", default=None, help="hidden effect name, or 'none' (default none)")
+    p.add_argument("--joint", default=None, help="joint of a per-joint effect (default: drawn from --seed)")
+    p.add_argument("--param", nargs="*", help="effect parameters as key=value (default: drawn from --seed)")
+    p.add_argument("--runs", type=int, default=4, help="number of runs (default 4)")
+    p.add_argument("--duration", type=float, default=8.0, help="seconds per run (default 8)")
+    p.add_argument("--dt", type=float, default=1e-3, help="sample step [s] (default 1e-3)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", nargs="*", help="noise overrides key=value (tau, tcp, q_quantum, ...)")
+    p.add_argument("--truth", default=None, help="truth file (default <out_dir>.truth.json, outside the campaign)")
+    p.add_argument("--force", action="store_true", help="write into a non-empty folder")
+    p.set_defaults(func=_cmd_make_campaign)
+
+    p = sub.add_parser("diagnose", help="find the effect the nominal model misses in a measurement campaign")
+    p.add_argument("campaign_dir", help="folder of runs (run.csv + run.json)")
+    p.add_argument("--out", required=True, help="output folder for report.md, report.json, figures/")
+    p.add_argument("--force", action="store_true", help="overwrite an existing report")
+    p.add_argument("--urdf", default=None, help="nominal model URDF (default: the course robot)")
+    p.add_argument("--tcp-frame", default=None, help="TCP frame of --urdf (default 'tcp', else the last frame)")
+    p.add_argument("--heldout", nargs="*", default=None, help="held-out run names (default: see Campaign.split)")
+    p.add_argument("--max-effects", type=int, default=2, help="at most this many effects (default 2)")
+    p.add_argument("--effects", nargs="*", default=None, help="only these candidate effects")
+    p.add_argument("--min-heldout-reduction", type=float, default=0.10, help="minimum held-out RMS reduction")
+    p.add_argument("--cutoff", type=float, default=DEFAULT_CUTOFF_HZ, help="derivative filter cut-off [Hz]")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="also print the named effects as JSON")
+    p.set_defaults(func=_cmd_diagnose)
