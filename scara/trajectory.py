@@ -481,7 +481,10 @@ class JointTrajectory:
         return self.sample_with_jerk(t)[3]
 
     def plot(self, n_samples: int = 600):
-        """Return a matplotlib figure: position, velocity, acceleration, jerk per joint, phase boundaries dotted."""
+        """Return a matplotlib figure: rows position, velocity, acceleration, jerk; one column per joint.
+
+        Phase boundaries are dotted vertical lines, the limits ``±v_max, ±a_max, ±j_max`` dashed.
+        """
         import matplotlib.pyplot as plt
 
         t = np.linspace(0.0, self.duration, n_samples)
@@ -489,19 +492,23 @@ class JointTrajectory:
         n = len(self.q_start)
         fig, axes = plt.subplots(4, n, figsize=(2.6 * n + 1, 8), sharex=True, squeeze=False)
         units = JOINT_UNITS if n == N_JOINTS else ("",) * n
+        bounds = (None, self.limits.v_max, self.limits.a_max, self.limits.j_max)
         for i in range(n):
             for row, (label, power) in enumerate((("q", ""), ("v", "/s"), ("a", "/s²"), ("j", "/s³"))):
                 ax = axes[row, i]
                 ax.plot(t, data[row][:, i], lw=1.4)
                 for tb in np.unique(self.profiles[i].boundaries):
                     ax.axvline(tb, color="0.6", ls=":", lw=0.8)
+                if bounds[row] is not None:
+                    for sign in (-1, 1):
+                        ax.axhline(sign * bounds[row][i], color="tab:red", ls="--", lw=0.8, alpha=0.5)
                 ax.grid(alpha=0.3)
                 ax.set_ylabel(f"{label} [{units[i]}{power}]")
                 if row == 0:
                     ax.set_title(self.joint_names[i])
                 if row == 3:
                     ax.set_xlabel("t [s]")
-        fig.suptitle(f"PTP ({self.method}), duration {self.duration:.4f} s; dotted: phase boundaries")
+        fig.suptitle(f"PTP ({self.method}), duration {self.duration:.4f} s; dotted: phase boundaries, dashed: limits")
         fig.tight_layout()
         return fig
 

@@ -339,9 +339,13 @@ def test_joint_trajectory_plot_has_all_panels():
     try:
         assert len(fig.axes) == 20
         assert fig.axes[0].get_title() == "phi0"
-        # each panel: one curve and one dotted line per distinct phase boundary
-        n_lines = len(fig.axes[0].lines)
-        assert n_lines == 1 + len(np.unique(traj.profiles[0].boundaries))
+        # each panel: one curve, one dotted line per distinct phase boundary, two limit lines (not for q)
+        n_boundaries = len(np.unique(traj.profiles[0].boundaries))
+        assert len(fig.axes[0].lines) == 1 + n_boundaries
+        assert len(fig.axes[5].lines) == 1 + n_boundaries + 2
+        # the velocity curve of phi0 is the sampled velocity
+        x, y = fig.axes[5].lines[0].get_data()
+        np.testing.assert_allclose(y, traj.sample(x)[1][:, 0])
     finally:
         plt.close(fig)
 

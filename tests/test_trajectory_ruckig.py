@@ -174,3 +174,25 @@ def test_course_move_equals_ruckig():
     assert abs(ours.duration - theirs.duration) <= DURATION_TOL
     t = np.linspace(0, ours.duration, 101)
     np.testing.assert_allclose(ours.sample(t)[0], theirs.sample(t)[0], rtol=0, atol=1e-9)
+
+
+@st.composite
+def multi_axis_moves(draw):
+    n = draw(st.integers(1, 6))
+    q0 = draw(st.lists(st.floats(-3, 3), min_size=n, max_size=n))
+    dq = draw(st.lists(st.one_of(st.just(0.0), distances), min_size=n, max_size=n))
+    lims = [draw(st.lists(limit, min_size=n, max_size=n)) for _ in range(3)]
+    return np.array(q0), np.array(q0) + np.array(dq), MotionLimits(*lims)
+
+
+@settings(derandomize=True, deadline=None, max_examples=200)
+@given(multi_axis_moves())
+def test_plan_ptp_synchronised_duration_equals_ruckig_everywhere(move):
+    q0, q1, limits = move
+    ours = plan_ptp(q0, q1, limits)
+    theirs = ruckig_trajectory(q0, q1, limits)
+    assert abs(ours.duration - theirs.duration) <= DURATION_TOL
+    t = np.linspace(0.0, ours.duration, 9)
+    ref = np.array([theirs.at_time(x) for x in t])[:, 0]  # positions (n_t, n)
+    scale = max(float(np.abs(q1 - q0).max()), 1e-300)
+    np.testing.assert_allclose(ours.sample(t)[0], ref.reshape(len(t), -1), rtol=0, atol=1e-9 * scale + 1e-15)
