@@ -1,63 +1,301 @@
-"""MeshCat views of the robot: live on localhost, and exported as static HTML.
+"""MeshCat views of the robot: live on localhost, played back at real-time speed, and exported as static HTML.
 
-The live viewer is Pinocchio's ``MeshcatVisualizer`` on a MeshCat server bound to 127.0.0.1.
+The live viewer is Pinocchio's ``MeshcatVisualizer`` (visual geometry of the URDF) on a MeshCat
+server that listens on 127.0.0.1 only (both its ZeroMQ socket and its web server; MeshCat's own
+launcher would open the web port on every interface). A *motion* is anything with joint positions
+over time: a :class:`scara.simulation.SimulationResult` (``t``, ``q``, ``tcp``) or a trajectory
+with ``duration`` and ``sample(t) -> (q, v, a)``.
+
+The static HTML export uses MeshCat's ``Animation`` (one clip per body, key frames at ``fps``) and
+``static_html()``: one self-contained file (three.js inlined, no network access needed) that plays
+the motion in any browser, in a notebook ``IFrame`` or from the report.
+
+Examples
+--------
+>>> import scara, scara.viewer
+>>> from scara.trajectory import plan_ptp
+>>> robot = scara.load_robot()
+>>> move = plan_ptp([0, 0, 0, 0, 0.7], [0.5, 0.3, -0.4, 0.2, 0.8])
+>>> html = scara.viewer.animation_html(robot, move, fps=20)
+>>> html.startswith("<!DOCTYPE html>")
+True
 """
 
 from __future__ import annotations
 
+import atexit
+import subprocess
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
+
+#: Colour of the drawn TCP path (RGB hex) and the frame rate of exported animations [1/s].
+TCP_PATH_COLOR = 0xD62728
+DEFAULT_FPS = 30.0
+
+# MeshCat's server, with its web server bound to 127.0.0.1 (tornado's listen() defaults to all interfaces).
+_SERVER_LAUNCHER = """
+import sys
+import tornado.web
+_listen = tornado.web.Application.listen
+def _listen_on_localhost(self, port, address=None, **kwargs):
+    return _listen(self, port, address="127.0.0.1", **kwargs)
+tornado.web.Application.listen = _listen_on_localhost
+sys.argv = ["meshcat-server"]
+from meshcat.servers.zmqserver import main
+main()
+"""
+
+
+def start_localhost_server(timeout: float = 30.0) -> tuple[subprocess.Popen, str, str]:
+    """Start a MeshCat server listening on 127.0.0.1 only; return ``(process, zmq_url, web_url)``."""
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-c", _SERVER_LAUNCHER],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    atexit.register(_stop_process, proc)
+    urls = {}
+    deadline = time.monotonic() + timeout
+    while len(urls) < 2:
+        line = proc.stdout.readline().decode("utf-8", "replace").strip()
+        if not line and proc.poll() is not None:
+            raise RuntimeError(f"the MeshCat server exited with code {proc.returncode} before reporting its URLs")
+        if time.monotonic() > deadline:
+            _stop_process(proc)
+            raise RuntimeError(f"the MeshCat server did not report its URLs within {timeout:g} s")
+        for key in ("zmq_url", "web_url"):
+            if line.startswith(key + "="):
+                urls[key] = line.split("=", 1)[1]
+    for key, url in urls.items():
+        if "127.0.0.1" not in url:
+            _stop_process(proc)
+            raise RuntimeError(f"the MeshCat server reported {key}={url}, expected a 127.0.0.1 address")
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
+def _stop_process(proc) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=5)
 
 
 def start_viewer(robot, open_browser: bool = False):
-    """Start a local MeshCat server, load the robot's visual geometry and return the visualiser.
+    """Start a localhost MeshCat server, load the robot's visual geometry and return the visualiser.
 
-    The server listens on localhost only; its URL is ``viz.viewer.url()``.
+    The web page is at ``viz.viewer.url()``; stop the server with :func:`close_viewer`.
     """
+    import contextlib
+    import io
+
     import meshcat
     from pinocchio.visualize import MeshcatVisualizer
 
-    viewer = meshcat.Visualizer(zmq_url=None)  # starts its own server on 127.0.0.1
+    proc, zmq_url, _ = start_localhost_server()
+    with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL; we print our own line
+        viewer = meshcat.Visualizer(zmq_url=zmq_url)
     viz = MeshcatVisualizer(robot.model, robot.collision_model, robot.visual_model)
     viz.initViewer(viewer=viewer, open=open_browser, loadModel=False)
     viz.loadViewerModel(rootNodeName="scara")
+    viz.scara_server = proc
+    viz.display(np.array([0.0, 0.0, 0.0, 0.0, robot.lower[-1]]))
     return viz
+
+
+def close_viewer(viz) -> None:
+    """Stop the MeshCat server started by :func:`start_viewer`."""
+    proc = getattr(viz, "scara_server", None)
+    if proc is not None:
+        _stop_process(proc)
+
+
+# ----------------------------------------------------------------------------- motions
+def motion_frames(motion, fps: float = DEFAULT_FPS) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(t, q)`` of a motion resampled at ``fps``: shapes (m,), (m, 5); the last frame is the end.
+
+    ``motion``: a ``SimulationResult`` (its ``t``, ``q``, linearly interpolated) or a trajectory
+    (``duration``, ``sample``).
+    """
+    fps = float(fps)
+    if not np.isfinite(fps) or fps <= 0:
+        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+    if hasattr(motion, "t") and hasattr(motion, "q"):
+        t_src, q_src = np.asarray(motion.t, float), np.asarray(motion.q, float)
+        t = _frame_times(t_src[-1] - t_src[0], fps) + t_src[0]
+        q = np.column_stack([np.interp(t, t_src, q_src[:, i]) for i in range(q_src.shape[1])])
+        return t - t_src[0], q
+    if hasattr(motion, "duration") and callable(getattr(motion, "sample", None)):
+        t = _frame_times(float(motion.duration), fps)
+        return t, np.asarray(motion.sample(t)[0], float)
+    raise ValueError("motion must be a SimulationResult (t, q) or a trajectory (duration, sample)")
+
+
+def _frame_times(duration: float, fps: float) -> np.ndarray:
+    n = max(int(np.ceil(duration * fps - 1e-9)), 0) + 1
+    return np.minimum(np.arange(n) / fps, duration)
+
+
+def tcp_path_of(robot, motion, n_max: int = 2000) -> np.ndarray:
+    """Return the TCP positions along a motion, shape (m, 3) [m] (at most ``n_max`` points)."""
+    if hasattr(motion, "tcp"):
+        points = np.asarray(motion.tcp, float)
+    else:
+        _, q = motion_frames(motion, fps=max(n_max / max(float(motion.duration), 1e-9), 1.0))
+        points = np.array([robot.fk(qi)[:3, 3] for qi in q])
+    step = max(1, int(np.ceil(len(points) / n_max)))
+    return np.vstack([points[::step], points[-1:]])
+
+
+def draw_tcp_path(viz, points, name: str = "tcp_path", color: int = TCP_PATH_COLOR) -> None:
+    """Draw a polyline through ``points`` (m, 3) [m, frame 0] in the viewer under ``scara/<name>``."""
+    import meshcat.geometry as g
+
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2 or not np.all(np.isfinite(points)):
+        raise ValueError(f"points must be a finite array of shape (m >= 2, 3), got {points.shape}")
+    line = g.Line(g.PointsGeometry(points.T.astype(np.float32)), g.LineBasicMaterial(color=color, linewidth=3))
+    viz.viewer[f"scara/{name}"].set_object(line)
+    marker = g.Sphere(0.012)
+    viz.viewer[f"scara/{name}_start"].set_object(marker, g.MeshLambertMaterial(color=0x2CA02C))
+    viz.viewer[f"scara/{name}_start"].set_transform(_translation(points[0]))
+    viz.viewer[f"scara/{name}_end"].set_object(marker, g.MeshLambertMaterial(color=color))
+    viz.viewer[f"scara/{name}_end"].set_transform(_translation(points[-1]))
+
+
+def _translation(p) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
+def play(viz, motion, speed: float = 1.0, fps: float = DEFAULT_FPS) -> float:
+    """Play a motion in the live viewer at ``speed`` × real time; return the wall time it took [s]."""
+    speed = float(speed)
+    if not np.isfinite(speed) or speed <= 0:
+        raise ValueError(f"speed must be a finite number > 0, got {speed!r}")
+    t, q = motion_frames(motion, fps)
+    start = time.perf_counter()
+    for ti, qi in zip(t, q, strict=True):
+        delay = ti / speed - (time.perf_counter() - start)
+        if delay > 0:
+            time.sleep(delay)
+        viz.display(qi)
+    return time.perf_counter() - start
+
+
+def geometry_transforms(viz, q) -> dict[str, np.ndarray]:
+    """Return ``{viewer node: T_0_geometry (4, 4)}`` for every visual geometry at ``q``, as ``display`` sets them."""
+    pin.forwardKinematics(viz.model, viz.data, q)
+    pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
+    out = {}
+    for gid, obj in enumerate(viz.visual_model.geometryObjects):
+        T = viz.visual_data.oMg[gid].homogeneous @ np.diag([*obj.meshScale, 1.0])
+        out[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)] = T
+    return out
+
+
+def set_animation(viz, motion, fps: float = DEFAULT_FPS, repetitions: int = 1000, play: bool = True) -> int:
+    """Send a MeshCat animation of the motion (key frames at ``fps``) to the viewer; return the frame count."""
+    from meshcat.animation import Animation
+
+    _, q = motion_frames(motion, fps)
+    animation = Animation(default_framerate=fps)
+    for i, qi in enumerate(q):
+        with animation.at_frame(viz.viewer, i) as frame:
+            for node, T in geometry_transforms(viz, qi).items():
+                frame[node].set_transform(T)
+    viz.viewer.set_animation(animation, play=play, repetitions=int(repetitions))
+    return len(q)
+
+
+def set_camera(viz, position=(1.7, -2.3, 1.9), target=(0.45, 0.0, 0.6)) -> None:
+    """Place the default camera at ``position`` looking at ``target`` (frame 0, z up) [m]."""
+    viz.viewer["/Cameras/default"].set_transform(_translation(target))
+    offset = np.asarray(position, float) - np.asarray(target, float)
+    # MeshCat's camera node is y-up: (x, y, z)_scene -> (x, z, -y) in the camera's parent.
+    viz.viewer["/Cameras/default/rotated/<object>"].set_property("position", [offset[0], offset[2], -offset[1]])
+
+
+# ----------------------------------------------------------------------------- static HTML
+def animation_html(robot, motion=None, fps: float = DEFAULT_FPS, tcp_path: bool = True, q=None) -> str:
+    """Return a self-contained HTML page with the robot playing ``motion`` (or standing at ``q``).
+
+    Parameters
+    ----------
+    robot : Robot
+    motion : SimulationResult, trajectory or None
+        None shows the robot at ``q`` (default: home with h3 at its lower limit).
+    fps : float
+        Key frames per second of the exported animation.
+    tcp_path : bool
+        Draw the TCP path of the motion as a red polyline (green dot: start).
+    """
+    viz = start_viewer(robot)
+    try:
+        set_camera(viz)
+        if motion is None:
+            viz.display(np.asarray(q if q is not None else [0, 0, 0, 0, robot.lower[-1]], dtype=float))
+        else:
+            viz.display(motion_frames(motion, fps)[1][0])
+            if tcp_path:
+                draw_tcp_path(viz, tcp_path_of(robot, motion))
+            set_animation(viz, motion, fps=fps)
+        return viz.viewer.static_html().strip()
+    finally:
+        close_viewer(viz)
 
 
 def static_html(robot, q=None) -> str:
     """Return a self-contained HTML page showing the robot at ``q`` (default: home, h3 = 0.7 m)."""
+    return animation_html(robot, None, q=q)
+
+
+def export_animation_html(robot, motion, path, fps: float = DEFAULT_FPS, tcp_path: bool = True) -> Path:
+    """Write :func:`animation_html` to ``path`` (parent folder must exist) and return the path."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ValueError(f"path {str(path)!r}: folder {str(path.parent)!r} does not exist")
+    path.write_text(animation_html(robot, motion, fps=fps, tcp_path=tcp_path), encoding="utf-8")
+    return path
+
+
+# ----------------------------------------------------------------------------- scara demo
+def course_simulation(robot, dt: float = 1e-3):
+    """Return ``(trajectory, SimulationResult)`` of the course move under computed-torque control."""
+    from scara.simulation import simulate
+    from scara.trajectory import course_move
+
+    trajectory = course_move(robot=robot)
+    return trajectory, simulate(robot, trajectory, controller="computed_torque", dt=dt)
+
+
+def show_demo(robot, interactive: bool, out_dir: Path | None = None, seconds: float = 0.0) -> None:
+    """Show the simulated course move live in MeshCat at real-time speed, with its TCP path.
+
+    Non-interactive (CI, stdin not a terminal): the move is played once (plus ``seconds`` of
+    hold) and the server is stopped. Interactive: the move repeats until Ctrl-C.
+    """
+    _, result = course_simulation(robot)
     viz = start_viewer(robot)
+    print(f"[viewer] MeshCat running at {viz.viewer.url()} (localhost only)", flush=True)
     try:
-        viz.display(np.asarray(q if q is not None else [0, 0, 0, 0, robot.lower[-1]], dtype=float))
-        return viz.viewer.static_html()
-    finally:
-        _close(viz)
-
-
-def _close(viz) -> None:
-    try:
-        viz.viewer.window.server_proc.kill()
-        viz.viewer.window.server_proc.wait(timeout=5)
-    except Exception:
-        pass
-
-
-def show_demo(robot, interactive: bool, out_dir: Path | None = None, seconds: float = 0.0):
-    """Show the robot live in MeshCat; keep it up until Ctrl-C when ``interactive``."""
-    viz = start_viewer(robot)
-    url = viz.viewer.url()
-    print(f"[viewer] MeshCat running at {url} (localhost only)")
-    viz.display(np.array([0, 0, 0, 0, robot.lower[-1]]))
-    try:
+        set_camera(viz)
+        draw_tcp_path(viz, tcp_path_of(robot, result))
         if interactive:
-            print("[viewer] press Ctrl-C to stop")
+            print("[viewer] playing the course move in real time; press Ctrl-C to stop", flush=True)
             while True:
-                time.sleep(1.0)
-        elif seconds > 0:
-            time.sleep(seconds)
+                play(viz, result)
+                time.sleep(1.5)
+        else:
+            wall = play(viz, result)
+            print(f"[viewer] played the course move once ({result.t[-1]:.3f} s of motion in {wall:.3f} s)")
+            if seconds > 0:
+                time.sleep(seconds)
     except KeyboardInterrupt:
         pass
     finally:
-        _close(viz)
+        close_viewer(viz)

@@ -1,0 +1,202 @@
+"""MeshCat: localhost-only server, real-time playback, and the static HTML export rendered in headless Chromium."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import scara
+import scara.viewer as viewer
+
+HOME = np.array([0.0, 0.0, 0.0, 0.0, 0.7])
+GOAL = np.array([0.9, 0.4, -1.2, 0.5, 0.9])
+CHROMIUM = next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
+
+
+class Line:
+    """A linear move in joint space (enough for viewer tests; the trajectory module has its own tests)."""
+
+    duration = 0.5
+
+    def sample(self, t):
+        s = np.clip(np.atleast_1d(t) / self.duration, 0, 1)[:, None]
+        return HOME + s * (GOAL - HOME), np.tile((GOAL - HOME) / self.duration, (len(s), 1)), np.zeros((len(s), 5))
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return scara.load_robot()
+
+
+def _listening_sockets(port: int) -> list[tuple[str, str]]:
+    """Return ``(file, local address hex)`` of every LISTEN socket on ``port`` from /proc/net/tcp{,6}."""
+    found = []
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
+        path = Path(name)
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            fields = line.split()
+            address, port_hex = fields[1].rsplit(":", 1)
+            if fields[3] == "0A" and int(port_hex, 16) == port:
+                found.append((name, address))
+    return found
+
+
+def test_start_viewer_listens_on_localhost_only(robot):
+    if not Path("/proc/net/tcp").exists():
+        pytest.skip("needs /proc/net/tcp (Linux) to list listening sockets")
+    viz = viewer.start_viewer(robot)
+    try:
+        web_port = int(viz.viewer.url().split(":")[2].split("/")[0])
+        zmq_port = int(viz.viewer.window.zmq_url.rsplit(":", 1)[1])
+        for port in (web_port, zmq_port):
+            sockets = _listening_sockets(port)
+            assert sockets, f"nothing listens on port {port}"
+            assert all(f == "/proc/net/tcp" and a == "0100007F" for f, a in sockets), sockets  # 127.0.0.1 only
+    finally:
+        viewer.close_viewer(viz)
+    assert viz.scara_server.poll() is not None  # the server is gone
+
+
+# ----------------------------------------------------------------------------- frames and playback
+def test_motion_frames_of_trajectory_and_result_agree(robot):
+    result = scara.simulate(robot, Line())
+    t1, q1 = viewer.motion_frames(Line(), fps=20)
+    t2, q2 = viewer.motion_frames(result, fps=20)
+    np.testing.assert_allclose(t1, np.arange(11) / 20)
+    np.testing.assert_allclose(t1, t2)
+    np.testing.assert_allclose(q1, q2, atol=1e-6)  # computed torque tracks to < 1e-6
+    np.testing.assert_allclose(q1[-1], GOAL)
+    with pytest.raises(ValueError, match="fps must be"):
+        viewer.motion_frames(Line(), fps=0)
+    with pytest.raises(ValueError, match="motion must be"):
+        viewer.motion_frames(object())
+
+
+class _RecordingVisualizer:
+    def __init__(self):
+        self.calls = []
+
+    def display(self, q):
+        self.calls.append((time.perf_counter(), np.array(q)))
+
+
+def test_play_runs_at_real_time_speed():
+    viz = _RecordingVisualizer()
+    wall = viewer.play(viz, Line(), fps=40)
+    assert len(viz.calls) == 21
+    assert 0.5 <= wall < 0.75  # [s] the 0.5 s move took real time (plus scheduling slack)
+    stamps = np.array([c[0] for c in viz.calls]) - viz.calls[0][0]
+    np.testing.assert_allclose(stamps, np.arange(21) / 40, atol=0.08)
+    fast = viewer.play(_RecordingVisualizer(), Line(), speed=5.0, fps=40)
+    assert fast < 0.3
+    with pytest.raises(ValueError, match="speed must be"):
+        viewer.play(viz, Line(), speed=-1)
+
+
+def test_geometry_transforms_follow_the_kinematics(robot):
+    """The transform sent for the gripper geometry must carry the TCP frame (FK) to its placement."""
+    viz = viewer.start_viewer(robot)
+    try:
+        transforms = viewer.geometry_transforms(viz, GOAL)
+        assert len(transforms) == len(robot.visual_model.geometryObjects)
+        for obj in robot.visual_model.geometryObjects:
+            T = transforms[viz.getViewerNodeName(obj, viewer.pin.GeometryType.VISUAL)]
+            parent = robot.model.frames[obj.parentFrame].name
+            expected = robot.frame_placement(GOAL, parent) @ obj.placement.homogeneous
+            np.testing.assert_allclose(T[:3, :3] @ np.diag(1 / obj.meshScale), expected[:3, :3], atol=1e-12)
+            np.testing.assert_allclose(T[:3, 3], expected[:3, 3], atol=1e-12)
+    finally:
+        viewer.close_viewer(viz)
+
+
+def test_draw_tcp_path_rejects_bad_points():
+    with pytest.raises(ValueError, match="points must be"):
+        viewer.draw_tcp_path(None, np.zeros((1, 3)))
+    with pytest.raises(ValueError, match="points must be"):
+        viewer.draw_tcp_path(None, np.full((4, 3), np.nan))
+
+
+# ----------------------------------------------------------------------------- static HTML in a browser
+def test_animation_html_is_self_contained(robot, tmp_path):
+    path = viewer.export_animation_html(robot, Line(), tmp_path / "move.html", fps=10)
+    html = path.read_text()
+    assert html.startswith("<!DOCTYPE html>")
+    assert "<script src" not in html.replace(" ", "")  # three.js and MeshCat are inlined
+    assert "set_animation" in html  # the animation command is part of the embedded scene
+    with pytest.raises(ValueError, match="does not exist"):
+        viewer.export_animation_html(robot, Line(), tmp_path / "missing" / "x.html")
+
+
+def _screenshot(html_path: Path, png_path: Path) -> np.ndarray:
+    from PIL import Image
+
+    with tempfile.TemporaryDirectory() as profile:
+        cmd = [
+            CHROMIUM,
+            "--headless",
+            "--no-sandbox",
+            "--use-gl=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--disable-quic",
+            f"--user-data-dir={profile}",
+            "--window-size=800,600",
+            "--virtual-time-budget=3000",
+            f"--screenshot={png_path}",
+            html_path.resolve().as_uri(),
+        ]
+        subprocess.run(cmd, capture_output=True, timeout=120, check=False)
+    assert png_path.exists(), f"chromium wrote no screenshot ({' '.join(cmd)})"
+    return np.asarray(Image.open(png_path).convert("RGB")).astype(int)
+
+
+def _robot_pixels(image: np.ndarray) -> dict[str, int]:
+    """Count pixels of the robot's orange arm material (0.95, 0.55, 0.15) and the red TCP path (shaded)."""
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    orange = (r > 150) & (r - b > 90) & (g > 0.3 * r) & (g < 0.8 * r)
+    red = (r > 120) & (g < 90) & (b < 90)
+    return {"orange": int(orange.sum()), "red": int(red.sum())}
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed (.ci/run installs Debian's chromium)")
+def test_animation_html_draws_the_robot_in_headless_chromium(robot, tmp_path):
+    html = viewer.export_animation_html(robot, scara.simulate(robot, Line()), tmp_path / "move.html", fps=20)
+    pixels = _robot_pixels(_screenshot(html, tmp_path / "move.png"))
+    # negative control: the same page without the robot and the path has none of these colours
+    empty = tmp_path / "empty.html"
+    empty.write_text(_empty_scene_html(robot))
+    blank = _robot_pixels(_screenshot(empty, tmp_path / "empty.png"))
+    # (only the small axes triad at the origin has a few reddish pixels)
+    assert blank["orange"] < 100 and blank["red"] < 100, blank
+    assert pixels["orange"] > max(500, 10 * blank["orange"]), f"robot not drawn: {pixels} (see {tmp_path})"
+    assert pixels["red"] > blank["red"] + 40, f"TCP path not drawn: {pixels} vs empty scene {blank}"
+
+
+def _empty_scene_html(robot) -> str:
+    viz = viewer.start_viewer(robot)
+    try:
+        viewer.set_camera(viz)
+        viz.viewer["scara"].delete()
+        return viz.viewer.static_html()
+    finally:
+        viewer.close_viewer(viz)
+
+
+def test_show_demo_non_interactive_plays_once_and_returns(robot, capsys):
+    pytest.importorskip("scara.ik", reason="the course move needs the IK of task 3")
+    start = time.perf_counter()
+    viewer.show_demo(robot, interactive=False)
+    out = capsys.readouterr().out
+    assert "127.0.0.1" in out and "played the course move once" in out
+    assert time.perf_counter() - start < 30.0
