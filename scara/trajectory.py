@@ -100,8 +100,15 @@ def _positive(value, name: str, allow_zero: bool = False) -> float:
     return x
 
 
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    arr.flags.writeable = False
+    return arr
+
+
 class Profile:
     """A seven-phase jerk profile of one axis, starting at rest at ``s = 0``.
+
+    Made by :func:`seven_phase_profile` (planning) or :func:`profile_from_phases` (given phases).
 
     Attributes
     ----------
@@ -147,13 +154,13 @@ class Profile:
 
     @cached_property
     def durations(self) -> np.ndarray:
-        """Phase durations, shape (7,), [s]."""
-        return np.array(self._durations)
+        """Phase durations, shape (7,), [s] (read-only)."""
+        return _read_only(np.array(self._durations))
 
     @cached_property
     def jerks(self) -> np.ndarray:
-        """Jerk of each phase, shape (7,), [unit/s³]."""
-        return np.array(self._jerks)
+        """Jerk of each phase, shape (7,), [unit/s³] (read-only)."""
+        return _read_only(np.array(self._jerks))
 
     @cached_property
     def _integrated(self) -> tuple[np.ndarray, np.ndarray]:
@@ -169,7 +176,7 @@ class Profile:
             ss.append(s)
             vs.append(v)
             as_.append(a)
-        return np.array(ts), np.array([ss, vs, as_])
+        return _read_only(np.array(ts)), _read_only(np.array([ss, vs, as_]))
 
     @property
     def boundaries(self) -> np.ndarray:
