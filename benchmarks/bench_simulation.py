@@ -1,0 +1,90 @@
+"""Benchmark: real-time factor of ``scara.simulate`` for the course move at 1 kHz.
+
+Rows (best of several repeats, the whole ``simulate`` call: reference sampling, the integration
+loop, saturation check and the TCP path):
+
+* computed torque with RK4 (controller evaluated at every stage; the accurate default) and with
+  semi-implicit Euler (controller once per step, held: a 1 kHz digital controller);
+* PD + gravity compensation with both integrators;
+* the floor set by Pinocchio alone: the same number of bare ``rnea`` + ``aba`` calls per step
+  (1 of each for Euler, 4 of each for RK4) with no NumPy arithmetic, i.e. the best a Python
+  loop around Pinocchio could do.
+
+Aim (issue 5): at least 200× real time for the computed-torque course move. The loop is Python
+around Pinocchio's C++ algorithms; each NumPy operation on a 5-vector costs ~0.5 µs, so the
+integrator's arithmetic, not the dynamics, dominates. Tracking errors are printed alongside so
+that speed is never read without accuracy.
+
+Run: ``python benchmarks/run_all.py --quick simulation``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pinocchio as pin
+
+import scara
+from scara.simulation import simulate
+
+
+def _course(robot):
+    from scara.trajectory import course_move, plan_ptp
+
+    try:
+        return course_move(robot=robot), "course move (home -> task-3 IK pose)"
+    except ModuleNotFoundError as exc:  # scara.ik not merged yet
+        goal = [0.9, 0.4, -1.2, 0.5, 0.9]
+        return plan_ptp([0, 0, 0, 0, 0.7], goal), f"STAND-IN move home -> {goal} ({exc})"
+
+
+def _best(func, repeats: int) -> tuple[float, object]:
+    best, out = float("inf"), None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = func()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def _bare_pinocchio(robot, n_steps: int, calls_per_step: int) -> float:
+    model, data = robot.model, robot.data
+    q, v, a = np.array([0.3, 0.5, -0.8, 0.2, 0.9]), np.full(5, 0.1), np.ones(5)
+    rnea, aba = pin.rnea, pin.aba
+    t0 = time.perf_counter()
+    for _ in range(n_steps * calls_per_step):
+        aba(model, data, q, v, rnea(model, data, q, v, a))
+    return time.perf_counter() - t0
+
+
+def main(quick: bool = False) -> None:
+    repeats = 3 if quick else 7
+    robot = scara.load_robot()
+    trajectory, label = _course(robot)
+    dt = 1e-3
+    n_steps = int(np.ceil(trajectory.duration / dt))
+    print(f"{label}: duration {trajectory.duration:.4f} s, dt = {dt * 1e3:g} ms ({n_steps} steps)")
+    header = (
+        f"{'controller':<16} {'integrator':<20} {'wall [ms]':>10} {'µs/step':>9} {'× real time':>12} "
+        f"{'max |e| [rad|m]':>16}"
+    )
+    print(header)
+    print("-" * len(header))
+    for controller in ("computed_torque", "pd_gravity"):
+        for integrator in ("rk4", "semi_implicit_euler"):
+            wall, result = _best(
+                lambda c=controller, i=integrator: simulate(robot, trajectory, c, integrator=i), repeats
+            )
+            error = np.abs(result.tracking_error).max()
+            print(
+                f"{controller:<16} {integrator:<20} {wall * 1e3:>10.1f} {wall / n_steps * 1e6:>9.1f} "
+                f"{trajectory.duration / wall:>12.0f} {error:>16.2e}"
+            )
+    for integrator, calls in (("rk4", 4), ("semi_implicit_euler", 1)):
+        wall, _ = _best(lambda c=calls: _bare_pinocchio(robot, n_steps, c), repeats)
+        print(
+            f"{'bare pinocchio':<16} {integrator:<20} {wall * 1e3:>10.1f} {wall / n_steps * 1e6:>9.1f} "
+            f"{trajectory.duration / wall:>12.0f} {'(floor)':>16}"
+        )
+    print("aim: >= 200x real time for computed torque at 1 kHz")
