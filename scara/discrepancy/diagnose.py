@@ -152,7 +152,6 @@ def run_residuals(robot, run, step: int, edge: float = 0.1) -> tuple[RunData, di
     """
     idx = np.arange(0, run.n_samples, step)
     keep = (run.t[idx] >= run.t[0] + edge) & (run.t[idx] <= run.t[-1] - edge)
-    idx = idx[keep]
     q, v, a = run.q_filtered[idx], run.v[idx], run.a[idx]
     model, data = robot.model, robot.model.createData()
     tau_nom = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(len(idx))])
@@ -167,18 +166,18 @@ def run_residuals(robot, run, step: int, edge: float = 0.1) -> tuple[RunData, di
         nominal["tcp"] = tcp_nom
         nominal["tcp_meas"] = run.tcp_filtered[idx]
     temperature = None if run.temperature is None else run.temperature[idx]
-    rd = RunData(run.name, run.t[idx], q, v, a, run.q[idx], residual, temperature, run.reference_temperature)
+    rd = RunData(run.name, run.t[idx], q, v, a, run.q[idx], residual, temperature, run.reference_temperature, mask=keep)
     return rd, nominal
 
 
 def channel_rms(runs: list[RunData], joint_names) -> dict:
     """Return RMS per channel over runs: ``tau_<joint>`` [N·m or N] and ``tcp`` (norm) [m]."""
     out = {}
-    tau = np.vstack([r.residual["tau"] for r in runs])
+    tau = np.vstack([r.residual["tau"][r.mask] for r in runs])
     for j, name in enumerate(joint_names):
         out[f"tau_{name}"] = float(np.sqrt(np.mean(tau[:, j] ** 2)))
     if all("tcp" in r.residual for r in runs):
-        tcp = np.vstack([r.residual["tcp"] for r in runs])
+        tcp = np.vstack([r.residual["tcp"][r.mask] for r in runs])
         out["tcp"] = float(np.sqrt(np.mean(np.sum(tcp**2, axis=1))))
     return out
 
@@ -203,11 +202,15 @@ def _columns(effect, ctx, runs, joint):
 
 
 def _stack_residual(runs, cols, weights):
-    return np.concatenate([np.concatenate([r.residual[ch][:, c] * weights[(ch, c)] for (ch, c) in cols]) for r in runs])
+    return np.concatenate(
+        [np.concatenate([r.residual[ch][r.mask, c] * weights[(ch, c)] for (ch, c) in cols]) for r in runs]
+    )
 
 
-def _stack_prediction(pred_per_run, cols, weights):
-    return np.concatenate([np.concatenate([p[ch][:, c] * weights[(ch, c)] for (ch, c) in cols]) for p in pred_per_run])
+def _stack_prediction(pred_per_run, cols, weights, runs):
+    return np.concatenate(
+        [np.concatenate([p[ch][r.mask, c] * weights[(ch, c)] for (ch, c) in cols]) for p, r in zip(pred_per_run, runs)]
+    )
 
 
 def _per_column_sse(runs, cols, preds=None):
@@ -215,7 +218,10 @@ def _per_column_sse(runs, cols, preds=None):
     for key in cols:
         ch, c = key
         e = np.concatenate(
-            [r.residual[ch][:, c] - (0 if preds is None else p[ch][:, c]) for r, p in zip(runs, preds or runs)]
+            [
+                (r.residual[ch][:, c] - (0 if preds is None else p[ch][:, c]))[r.mask]
+                for r, p in zip(runs, preds or runs)
+            ]
         )
         out[key] = (float(e @ e), len(e))
     return out
@@ -231,14 +237,16 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
         return None
     weights = {}
     for ch, c in cols:
-        e = np.concatenate([r.residual[ch][:, c] for r in fit_runs])
+        e = np.concatenate([r.residual[ch][r.mask, c] for r in fit_runs])
         weights[(ch, c)] = 1.0 / max(float(np.sqrt(np.mean(e**2))), 1e-12)
     b = _stack_residual(fit_runs, cols, weights)
     N, sse0 = len(b), float(b @ b)
     names = effect.parameter_names
     if effect.linear:
         Ys = [effect.regressor(ctx, r, joint) for r in fit_runs]
-        A = np.concatenate([np.concatenate([Y[ch][:, c, :] * weights[(ch, c)] for (ch, c) in cols]) for Y in Ys])
+        A = np.concatenate(
+            [np.concatenate([Y[ch][r.mask, c, :] * weights[(ch, c)] for (ch, c) in cols]) for Y, r in zip(Ys, fit_runs)]
+        )
         if not np.any(A):
             return None
         scale = np.linalg.norm(A, axis=0)
@@ -258,7 +266,7 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
 
         def fun(x):
             preds = [effect.predict(ctx, r, joint, dict(zip(names, x))) for r in fit_runs]
-            return b - _stack_prediction(preds, cols, weights)
+            return b - _stack_prediction(preds, cols, weights, fit_runs)
 
         best = None
         for guess in effect.initial_guesses(ctx, fit_runs, joint):
@@ -289,7 +297,7 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
     # held-out runs: the arbiter
     preds_held = [effect.predict(ctx, r, joint, params) for r in held_runs]
     bh = _stack_residual(held_runs, cols, weights)
-    ah = bh - _stack_prediction(preds_held, cols, weights)
+    ah = bh - _stack_prediction(preds_held, cols, weights, held_runs)
     held_red = float(1.0 - np.sqrt((ah @ ah) / (bh @ bh))) if bh @ bh > 0 else 0.0
     rel = {n: (sd[n] / abs(params[n]) if params[n] != 0 else float("inf")) for n in effect.primary}
     violations = effect.check_parameters(ctx, joint, params)
@@ -489,9 +497,9 @@ def diagnose(
     rms_fit_after = channel_rms(fit_runs, joint_names)
     whiteness = {}
     for j, name in enumerate(joint_names):
-        whiteness[f"tau_{name}"] = float(np.mean([_lag1(r.residual["tau"][:, j]) for r in held_runs]))
+        whiteness[f"tau_{name}"] = float(np.mean([_lag1(r.residual["tau"][r.mask, j]) for r in held_runs]))
     if campaign.has_tcp:
-        whiteness["tcp"] = float(np.mean([_lag1(r.residual["tcp"][:, k]) for r in held_runs for k in range(3)]))
+        whiteness["tcp"] = float(np.mean([_lag1(r.residual["tcp"][r.mask, k]) for r in held_runs for k in range(3)]))
     return Diagnosis(
         effects=accepted,
         candidates=tried,

@@ -36,7 +36,7 @@ class EffectContext:
 
 @dataclass
 class RunData:
-    """Decimated, filtered signals of one run and its current residuals.
+    """Decimated, filtered signals of one run (from its first to its last sample) and its current residuals.
 
     ``q, v, a`` : (n, nj) zero-phase filtered measured motion; ``q_raw`` : (n, nj) measured encoder
     values; ``residual`` : {"tau": (n, nj), "tcp": (n, 3)} measured minus model;
@@ -53,6 +53,12 @@ class RunData:
     temperature: np.ndarray | None
     reference_temperature: float
     cache: dict = field(default_factory=dict)
+    #: Samples that enter fits and RMS values (the filter's edge transients are left out); shape (n,).
+    mask: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.mask is None:
+            self.mask = np.ones(len(self.t), dtype=bool)
 
 
 @dataclass

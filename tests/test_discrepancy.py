@@ -1,0 +1,304 @@
+"""The discrepancy workflow on synthetic campaigns with a hidden effect (spec/discrepancy.md).
+
+For every effect: the right name and joint is named, its parameters are recovered within the
+tolerance below, and the held-out RMS of the affected channel is at least halved; a campaign without
+a hidden effect names none; the workflow never opens the generator's truth file. The default subset
+uses one short campaign per effect; the sweep over seeds, joints and magnitudes is marked slow.
+"""
+
+from __future__ import annotations
+
+import builtins
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from scara.discrepancy.diagnose import diagnose
+from scara.discrepancy.effects import effect_names, get_effect
+from scara.discrepancy.report import write_report
+from scara.measurements import generate_campaign
+
+#: Relative tolerance per parameter (absolute for the payload COM [m]).
+TOLERANCE = {
+    "F_v": 0.05,
+    "F_c": 0.05,
+    "mass": 0.05,
+    "delta_q": 0.05,
+    "alpha": 0.05,
+    "width": 0.10,
+    "frequency": 0.03,
+    "damping": 0.30,
+}
+COM_TOLERANCE = 0.01  # [m]
+SHORT = {"runs": 3, "duration": 4.0, "dt": 2e-3}
+
+
+def _affected_channel(truth, diag) -> str:
+    eff = get_effect(truth["effect"])
+    if eff.channels == ("tcp",) or (truth["effect"] == "encoder_offset" and "tcp" in diag.rms_before):
+        return "tcp"
+    if truth["joint"] is not None:
+        return f"tau_{truth['joint']}"
+    return max((c for c in diag.channels if c.startswith("tau_")), key=lambda c: diag.rms_before[c])
+
+
+def check_diagnosis(truth, diag):
+    names = [(e.name, e.joint) for e in diag.effects]
+    assert names[:1] == [(truth["effect"], truth["joint"])], f"named {names}, truth {truth['effect']} {truth['joint']}"
+    assert len(diag.effects) == 1, f"a second effect was named: {names}"
+    found = diag.effects[0].parameters
+    for name, true in truth["parameters"].items():
+        if name.startswith("com_"):
+            assert abs(found[name] - true) < COM_TOLERANCE, f"{name}: {found[name]:.4g} vs {true:.4g} m"
+        else:
+            assert abs(found[name] - true) <= TOLERANCE[name] * abs(true), f"{name}: {found[name]:.5g} vs {true:.5g}"
+    ch = _affected_channel(truth, diag)
+    assert diag.rms_after[ch] <= 0.5 * diag.rms_before[ch], (
+        f"{ch}: {diag.rms_before[ch]:.4g} -> {diag.rms_after[ch]:.4g}"
+    )
+
+
+@pytest.fixture(scope="module")
+def campaigns(tmp_path_factory):
+    """One short campaign per effect (and one without), made once for the module."""
+    root = tmp_path_factory.mktemp("campaigns")
+    joints = {
+        "viscous_friction": "phi2",
+        "coulomb_friction": "phi0",
+        "encoder_offset": "phi1",
+        "backlash": "phi2",
+        "link_elasticity": "phi0",
+    }
+    out = {}
+    for k, name in enumerate([None, *effect_names()]):
+        folder = root / str(name)
+        truth = generate_campaign(folder, effect=name, joint=joints.get(name), seed=10 + k, **SHORT)
+        out[name] = (folder, truth)
+    return out
+
+
+@pytest.mark.parametrize("effect", effect_names())
+def test_diagnose_names_hidden_effect(campaigns, effect):
+    folder, truth = campaigns[effect]
+    check_diagnosis(truth, diagnose(folder, progress=False))
+
+
+def test_diagnose_names_nothing_without_hidden_effect(campaigns):
+    folder, _ = campaigns[None]
+    diag = diagnose(folder, progress=False)
+    assert diag.effects == [] and diag.summary == "no missing effect found"
+    assert all(abs(diag.rms_after[c] - diag.rms_before[c]) == 0 for c in diag.channels)
+    assert len(diag.candidates) > 20  # every candidate was tried and rejected
+
+
+def test_workflow_never_opens_the_truth_file(campaigns, tmp_path, monkeypatch):
+    folder, truth = campaigns["payload"]
+    truth_path = Path(truth["truth_path"]).resolve()
+    assert truth_path.is_file() and folder.resolve() not in truth_path.parents
+    opened = []
+    real_open, real_read_text = builtins.open, Path.read_text
+
+    def spy_open(file, *args, **kwargs):
+        opened.append(Path(str(file)).resolve() if isinstance(file, (str, Path)) else None)
+        return real_open(file, *args, **kwargs)
+
+    def spy_read_text(self, *args, **kwargs):
+        opened.append(self.resolve())
+        return real_read_text(self, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "open", spy_open)
+    monkeypatch.setattr(Path, "read_text", spy_read_text)
+    diag = diagnose(folder, progress=False)
+    write_report(diag, tmp_path / "report", campaign_path=folder)
+    monkeypatch.undo()
+    assert truth_path not in opened
+    assert any(p is not None and p.suffix == ".json" and p.parent == folder.resolve() for p in opened)  # the spy works
+
+
+def test_write_report_schema_and_refusals(campaigns, tmp_path):
+    folder, truth = campaigns["viscous_friction"]
+    diag = diagnose(folder, progress=False)
+    report = write_report(diag, tmp_path / "out", campaign_path=folder)
+    data = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert set(data) >= {"effects", "rms_before", "rms_after", "heldout_runs"}
+    assert data["effects"][0]["name"] == "viscous_friction" and data["effects"][0]["joint"] == "phi2"
+    assert set(data["effects"][0]) == {"name", "joint", "parameters", "uncertainty"}
+    assert set(data["rms_before"]) == {"tau_phi0", "tau_phi1", "tau_phi2", "tau_phi4", "tau_h3", "tcp"}
+    assert data["heldout_runs"] == ["run_002"]
+    text = report.read_text()
+    assert "viscous_friction on `phi2`" in text and "figures/overlay.png" in text
+    assert all((tmp_path / "out" / "figures" / f"{n}.png").stat().st_size > 1000 for n in ("overlay", "residuals"))
+    with pytest.raises(ValueError, match="already holds a report.md; pass --force"):
+        write_report(diag, tmp_path / "out", campaign_path=folder)
+    write_report(diag, tmp_path / "out", campaign_path=folder, force=True)
+    with pytest.raises(ValueError, match="is inside"):
+        write_report(diag, folder / "report", campaign_path=folder)
+    assert not (folder / "report").exists()
+
+
+def test_cli_diagnose_refuses_campaign_folder(campaigns, tmp_path, capsys):
+    from scara.cli import main
+
+    folder, _ = campaigns[None]
+    assert main(["diagnose", str(folder), "--out", str(folder / "x"), "--no-progress"]) == 2
+    assert "inside the campaign folder" in capsys.readouterr().err
+    assert main(["diagnose", str(folder), "--out", str(tmp_path / "r"), "--no-progress"]) == 0
+    assert "no missing effect found" in capsys.readouterr().out
+    assert main(["diagnose", str(folder), "--out", str(tmp_path / "r"), "--no-progress"]) == 2
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        f"run_00{k}.{e}" for k in range(3) for e in ("csv", "json")
+    )
+
+
+def test_generate_campaign_rejects_bad_arguments(tmp_path):
+    with pytest.raises(ValueError, match="effect must be one of"):
+        generate_campaign(tmp_path / "a", effect="gremlins")
+    with pytest.raises(ValueError, match="joint must be one of"):
+        generate_campaign(tmp_path / "b", effect="viscous_friction", joint="phi9")
+    with pytest.raises(ValueError, match="runs must be >= 2"):
+        generate_campaign(tmp_path / "c", runs=1)
+    with pytest.raises(ValueError, match="truth_path must be outside"):
+        generate_campaign(tmp_path / "d", truth_path=tmp_path / "d" / "t.json", runs=2, duration=0.5, dt=2e-3)
+
+
+# ----------------------------------------------------------------------- model terms, two ways
+def _context_and_data(q, v, a):
+    from scara import load_robot
+    from scara.discrepancy.diagnose import joint_kinds
+    from scara.discrepancy.effects import EffectContext, RunData
+
+    robot = load_robot()
+    ctx = EffectContext(robot, robot.joint_names, joint_kinds(robot), True, True)
+    n = len(q)
+    data = RunData("x", np.arange(n) * 0.01, q, v, a, q, {}, np.full(n, 30.0), 18.0)
+    return robot, ctx, data
+
+
+def _random_motion(n=20, seed=0):
+    rng = np.random.default_rng(seed)
+    lo = np.array([-2.0, 0.2, -2.0, -2.0, 0.75])
+    hi = np.array([2.0, 1.3, 2.0, 2.0, 1.05])
+    return rng.uniform(lo, hi, (n, 5)), rng.normal(0, 1, (n, 5)), rng.normal(0, 3, (n, 5))
+
+
+def test_payload_regressor_equals_rnea_of_robot_with_payload():
+    import pinocchio as pin
+
+    q, v, a = _random_motion()
+    robot, ctx, data = _context_and_data(q, v, a)
+    effect = get_effect("payload")
+    # a point mass at the TCP: mass and first moment are the whole payload, the match is exact
+    heavy = robot.with_payload(-4.0)
+    expected = np.array([heavy.inverse_dynamics(*s) - robot.inverse_dynamics(*s) for s in zip(q, v, a)])
+    got = effect.predict(ctx, data, None, {"mass": -4.0, "com_x": 0.0, "com_y": 0.0, "com_z": 0.0})["tau"]
+    np.testing.assert_allclose(got, expected, atol=1e-9 * np.abs(expected).max())
+    # an offset COM also adds rotational inertia m(|c|²I − ccᵀ): the 4 columns + the 6 inertia columns
+    params = {"mass": 3.0, "com_x": 0.03, "com_y": -0.02, "com_z": -0.07}
+    com = np.array([params["com_x"], params["com_y"], params["com_z"]])
+    heavy = robot.with_payload(params["mass"], com)
+    expected = np.array([heavy.inverse_dynamics(*s) - robot.inverse_dynamics(*s) for s in zip(q, v, a)])
+    pi = pin.Inertia(params["mass"], com, np.zeros((3, 3))).toDynamicParameters()
+    inertia_part = np.array(
+        [
+            pin.computeJointTorqueRegressor(robot.model, robot.model.createData(), *s)[:, -6:] @ pi[4:]
+            for s in zip(q, v, a)
+        ]
+    )
+    got = effect.predict(ctx, data, None, params)["tau"]
+    np.testing.assert_allclose(got + inertia_part, expected, atol=1e-9 * np.abs(expected).max())
+
+
+def test_encoder_offset_regressor_matches_finite_difference():
+    q, v, a = _random_motion(seed=1)
+    robot, ctx, data = _context_and_data(q, v, a)
+    dq = 1e-4
+    shifted = q.copy()
+    shifted[:, 1] += dq
+    tau_fd = np.array([robot.inverse_dynamics(*s) for s in zip(shifted, v, a)]) - np.array(
+        [robot.inverse_dynamics(*s) for s in zip(q, v, a)]
+    )
+    tcp_fd = np.array([robot.fk(s)[:3, 3] - robot.fk(r)[:3, 3] for s, r in zip(shifted, q)])
+    pred = get_effect("encoder_offset").predict(ctx, data, "phi1", {"delta_q": dq})
+    np.testing.assert_allclose(pred["tau"], tau_fd, atol=1e-3 * np.abs(tau_fd).max())
+    np.testing.assert_allclose(pred["tcp"], tcp_fd, atol=1e-7)
+
+
+def test_thermal_regressor_matches_expanded_model():
+    q, v, a = _random_motion(seed=2)
+    robot, ctx, data = _context_and_data(q, v, a)
+    alpha = 12.5e-6
+    hot = robot.thermally_expanded(12.0, alpha=alpha)
+    expected = np.array([hot.fk(s)[:3, 3] - robot.fk(s)[:3, 3] for s in q])
+    got = get_effect("thermal_expansion").predict(ctx, data, None, {"alpha": alpha})["tcp"]
+    np.testing.assert_allclose(got, expected, atol=1e-3 * np.abs(expected).max())  # linearised in alpha·ΔT
+
+
+def test_mode_deflection_matches_ode_integration():
+    from scipy.integrate import solve_ivp
+
+    from scara.discrepancy.effects.link_elasticity import mode_deflection
+
+    t = np.arange(0, 2, 1e-3)
+    acc = np.where(t < 0.3, 5.0, 0.0)
+    f, zeta = 6.0, 0.05
+    w = 2 * np.pi * f
+    sol = solve_ivp(
+        lambda s, x: [x[1], -np.interp(s, t, acc) - 2 * zeta * w * x[1] - w**2 * x[0]],
+        (0, t[-1]),
+        [0, 0],
+        t_eval=t,
+        max_step=2e-4,
+        rtol=1e-9,
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(mode_deflection(t, acc, f, zeta), sol.y[0], atol=2e-2 * np.abs(sol.y[0]).max())
+
+
+def test_registry_effects_share_the_interface():
+    for name in effect_names():
+        eff = get_effect(name)
+        assert eff.name == name and eff.parameter_names and set(eff.primary) <= set(eff.parameter_names)
+        assert set(eff.channels) <= {"tau", "tcp"}
+        assert eff.linear or type(eff).predict is not type(eff).__mro__[1].predict
+
+
+# ----------------------------------------------------------------------- the larger sweep
+SWEEP = [
+    ("viscous_friction", "phi0", {"F_v": 4.0}),
+    ("viscous_friction", "phi1", {"F_v": 15.0}),
+    ("viscous_friction", "h3", {"F_v": 8.0}),
+    ("coulomb_friction", "phi2", {"F_c": 3.0}),
+    ("coulomb_friction", "phi4", {"F_c": 1.0}),
+    ("coulomb_friction", "h3", {"F_c": 12.0}),
+    ("payload", None, {"mass": 2.5, "com_x": 0.0, "com_y": 0.0, "com_z": -0.05}),
+    ("payload", None, {"mass": -8.0, "com_x": 0.05, "com_y": -0.03, "com_z": 0.0}),
+    ("encoder_offset", "phi0", {"delta_q": np.radians(0.3)}),
+    ("encoder_offset", "phi2", {"delta_q": -np.radians(0.8)}),
+    ("encoder_offset", "h3", {"delta_q": 0.001}),
+    ("thermal_expansion", None, {"alpha": 8e-6}),
+    ("thermal_expansion", None, {"alpha": 23e-6}),
+    ("backlash", "phi0", {"width": np.radians(0.2)}),
+    ("backlash", "phi1", {"width": np.radians(0.6)}),
+    ("backlash", "h3", {"width": 0.0015}),
+    ("link_elasticity", "phi1", {"frequency": 4.0, "damping": 0.03}),
+    ("link_elasticity", "phi2", {"frequency": 9.0, "damping": 0.08}),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize(("effect", "joint", "parameters"), SWEEP)
+def test_diagnose_sweep(tmp_path, effect, joint, parameters, seed):
+    truth = generate_campaign(
+        tmp_path / "c", effect=effect, joint=joint, parameters=parameters, seed=seed, runs=4, duration=5.0, dt=2e-3
+    )
+    check_diagnosis(truth, diagnose(tmp_path / "c", progress=False))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [3, 4, 5])
+def test_diagnose_sweep_no_effect(tmp_path, seed):
+    generate_campaign(tmp_path / "c", seed=seed, runs=4, duration=5.0, dt=2e-3)
+    assert diagnose(tmp_path / "c", progress=False).effects == []
