@@ -1,0 +1,165 @@
+"""Report section 6: jerk-limited course move, its simulation under control, and the MeshCat view (tasks 9, 10)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from scara.demo import DemoContext, Section, markdown_table
+
+UNITS = ("rad", "rad", "rad", "rad", "m")
+TORQUE_UNITS = ("N·m", "N·m", "N·m", "N·m", "N")
+SIM_HEADER = [
+    "controller",
+    "integrator",
+    "max angle error [rad]",
+    "max h3 error [m]",
+    "max TCP error [mm]",
+    "saturated",
+    "real time",
+]
+
+
+def course_trajectories(robot):
+    """Return ``(ours, ruckig, label)`` for the course move (home, h3 = 0.7 m, to the task-3 IK pose).
+
+    If the IK of task 3 is not available the move goes to a fixed stand-in goal and ``label`` says so.
+    """
+    from scara.trajectory import course_move, plan_ptp
+
+    try:
+        return course_move(robot=robot), course_move("ruckig", robot=robot), "home → task-3 IK pose (first solution)"
+    except ModuleNotFoundError as exc:
+        goal = [0.9, 0.4, -1.2, 0.5, 0.9]
+        label = f"STAND-IN home → {goal} (the task-3 IK is not available: {exc})"
+        return plan_ptp([0, 0, 0, 0, 0.7], goal), plan_ptp([0, 0, 0, 0, 0.7], goal, method="ruckig"), label
+
+
+def _fmt(x: float, digits: int = 4) -> str:
+    return f"{round(float(x), 9) + 0.0:.{digits}f}"
+
+
+def profile_table(trajectory) -> str:
+    """Markdown table: per joint distance, own minimum duration and case, synchronised case and phases."""
+    from scara.trajectory import seven_phase_profile
+
+    lim = trajectory.limits.for_joints(len(trajectory.q_start))
+    rows = []
+    for i, (name, prof) in enumerate(zip(trajectory.joint_names, trajectory.profiles, strict=True)):
+        d = trajectory.q_goal[i] - trajectory.q_start[i]
+        own = seven_phase_profile(d, lim.v_max[i], lim.a_max[i], lim.j_max[i])
+        phases = ", ".join(f"{t * 1e3:.1f}" for t in prof.durations)
+        rows.append(
+            [
+                name,
+                f"{_fmt(d)} {UNITS[i]}",
+                f"{_fmt(own.duration)} s",
+                own.case,
+                prof.case,
+                phases,
+                f"{_fmt(prof.peak_velocity, 3)}",
+                f"{_fmt(prof.peak_acceleration, 3)}",
+            ]
+        )
+    return markdown_table(
+        [
+            "joint",
+            "distance",
+            "own min. time",
+            "case (min. time)",
+            "case (synchronised)",
+            "phases [ms]",
+            "v_peak",
+            "a_peak",
+        ],
+        rows,
+    )
+
+
+def section(ctx: DemoContext) -> Section:
+    from scara.simulation import plot_joint_torques, plot_tcp_path, plot_tracking_error, simulate
+    from scara.viewer import export_animation_html
+
+    robot = ctx.robot
+    ours, theirs, label = course_trajectories(robot)
+    t = np.linspace(0.0, max(ours.duration, theirs.duration), 400 if ctx.fast else 4000)
+    path_gap = np.abs(ours.sample(t)[0] - theirs.sample(t)[0]).max()
+    figures = [ctx.save_figure(ours.plot(), "course_move_profiles.png")]
+
+    runs = {
+        ("computed_torque", "rk4"): simulate(robot, ours, "computed_torque"),
+        ("pd_gravity", "rk4"): simulate(robot, ours, "pd_gravity"),
+        ("computed_torque", "semi_implicit_euler"): simulate(
+            robot, ours, "computed_torque", integrator="semi_implicit_euler"
+        ),
+    }
+    ct, pd = runs[("computed_torque", "rk4")], runs[("pd_gravity", "rk4")]
+    sim_rows = [
+        [
+            c,
+            i,
+            f"{np.abs(r.tracking_error[:, :4]).max():.2e}",
+            f"{np.abs(r.tracking_error[:, 4]).max():.2e}",
+            f"{r.tcp_error.max() * 1e3:.3g}",
+            "yes" if r.saturated.any() else "no",
+            f"{r.real_time_factor:.0f}×",
+        ]
+        for (c, i), r in runs.items()
+    ]
+    energy = pd.mechanical_energy(robot)
+    balance = np.abs((energy - energy[0]) - pd.motor_work).max()
+    torque_rows = [
+        [
+            name,
+            f"{np.abs(ct.tau[:, i]).max():.1f} {TORQUE_UNITS[i]}",
+            f"{np.abs(pd.tau[:, i]).max():.1f} {TORQUE_UNITS[i]}",
+            f"{robot.effort_limit[i]:.0f} {TORQUE_UNITS[i]}",
+        ]
+        for i, name in enumerate(robot.joint_names)
+    ]
+    figures.append(ctx.save_figure(plot_joint_torques(ct), "course_move_torques.png"))
+    figures.append(ctx.save_figure(plot_tracking_error(pd), "course_move_tracking_error_pd.png"))
+    figures.append(ctx.save_figure(plot_tcp_path(ct), "course_move_tcp_path.png"))
+    html = export_animation_html(robot, ct, ctx.figure_path("course_move.html"))
+    html_rel = f"figures/{html.name}"
+
+    body = f"""
+**Course move** ({label}), limits of task 9 (revolute joints v 2 rad/s, a 5 rad/s², j 50 rad/s³;
+stroke v 0.5 m/s, a 2 m/s², j 20 m/s³). Each joint's seven-phase profile is planned for minimum
+time, then all are stretched to the slowest one (same a_max and j_max, lower cruise velocity):
+
+{profile_table(ours)}
+
+Synchronised duration: ours {ours.duration:.6f} s, Ruckig {theirs.duration:.6f} s
+(difference {abs(ours.duration - theirs.duration):.1e} s); largest joint-position difference along
+the move {path_gap:.1e} (rad or m).
+
+![course move, every joint]({figures[0]})
+
+**Simulation** (task 10): the move drives the rigid-body model (Pinocchio ABA) at 1 kHz under two
+controllers with the default gains (natural frequency 50 rad/s, critically damped): computed torque
+(exact model, RNEA) and PD with gravity compensation (no acceleration feed-forward). RK4 evaluates
+the controller at every stage; semi-implicit Euler holds it over each 1 ms step.
+
+{markdown_table(SIM_HEADER, sim_rows)}
+
+Largest motor torques (computed torque / PD) against the URDF effort limits:
+
+{markdown_table(["joint", "computed torque", "PD + gravity", "limit"], torque_rows)}
+
+Energy bookkeeping under PD (RK4): kinetic + potential energy from Pinocchio minus the motor work
+∫τ·v dt stays within {balance:.1e} J over the move (motor work at the end {pd.motor_work[-1]:.2f} J).
+
+![joint torques]({figures[1]})
+
+![tracking error under PD]({figures[2]})
+
+![TCP path]({figures[3]})
+
+**MeshCat**: the simulated move as a self-contained animation (open in a browser, no network
+needed): [{html_rel}]({html_rel}). `scara demo` without `--no-viewer` plays it live on localhost.
+"""
+    return Section(
+        "6. Jerk-limited motion and its simulation (tasks 9 and 10)",
+        body,
+        [ctx.out_dir / f for f in figures] + [html],
+    )
