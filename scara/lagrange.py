@@ -191,6 +191,11 @@ class JointAxis:
     origin: object
 
 
+def _joint_axis(joint: int, kind: str, F, sign=1) -> JointAxis:
+    """Return the axis of a joint that moves about/along z of the frame ``F`` (4×4)."""
+    return JointAxis(joint, kind, (sign * F[:3, 2]).applyfunc(reduce_trig), F[:3, 3].applyfunc(reduce_trig))
+
+
 def symbolic_body_frames(params: ScaraParameters | None = None) -> tuple[dict, list[JointAxis], dict]:
     """Return the body frames ``T_0_b`` of the moving bodies, the joint axes and who moves whom.
 
@@ -219,27 +224,20 @@ def symbolic_body_frames(params: ScaraParameters | None = None) -> tuple[dict, l
     moved_by: dict = {}
     for i, row in enumerate(p.dh_table()):
         A = _rz_angle(_exact_angle(row.phi_offset))
-        joints_here = []
-        if i == 6:  # row 7: phi = phi4, D = D_offset + sign * h3
+        if i == 6:  # row 7: phi = phi_offset + phi4, D = D_offset + sign * h3
             jr = p.row7_rotation_joint
-            F = T * A
-            axes[jr] = JointAxis(jr, "revolute", F[:3, 2], F[:3, 3])
+            axes[jr] = _joint_axis(jr, "revolute", T * A)
             A = A * _rz(sines[_REVOLUTE.index(jr)], cosines[_REVOLUTE.index(jr)])
-            joints_here.append(jr)
         if row.kind == "revolute":
-            F = T * A
-            axes[row.joint] = JointAxis(row.joint, "revolute", F[:3, 2], F[:3, 3])
+            axes[row.joint] = _joint_axis(row.joint, "revolute", T * A)
             k = _REVOLUTE.index(row.joint)
             A = A * _rz(sines[k], cosines[k])
             rest = _tz(_exact(row.D_offset)) * _tx_rx(_exact(row.L), _exact_angle(row.alpha))
-            joints_here.append(row.joint)
         elif row.kind == "prismatic":
-            F = T * A
             sign = sp.Integer(int(np.sign(row.sign)))
-            axes[row.joint] = JointAxis(row.joint, "prismatic", sign * F[:3, 2], F[:3, 3])
+            axes[row.joint] = _joint_axis(row.joint, "prismatic", T * A, sign)
             A = A * _tz(_exact(row.D_offset) + sign * h3)
             rest = _tx_rx(_exact(row.L), _exact_angle(row.alpha))
-            joints_here.append(row.joint)
         else:
             rest = _tz(_exact(row.D_offset)) * _tx_rx(_exact(row.L), _exact_angle(row.alpha))
         if i in body_of_row:
@@ -248,11 +246,7 @@ def symbolic_body_frames(params: ScaraParameters | None = None) -> tuple[dict, l
             moved_by[name] = tuple(sorted(axes))
         T = (T * A * rest).applyfunc(reduce_trig)
     frames["tcp"] = T
-    axes_list = [axes[j] for j in range(N_JOINTS)]
-    for a in axes_list:
-        object.__setattr__(a, "z", a.z.applyfunc(reduce_trig))
-        object.__setattr__(a, "origin", a.origin.applyfunc(reduce_trig))
-    return frames, axes_list, moved_by
+    return frames, [axes[j] for j in range(N_JOINTS)], moved_by
 
 
 # ------------------------------------------------------------------------------ derivation
@@ -284,7 +278,7 @@ class BodyTerms:
 class LagrangeDerivation:
     """Result of :func:`derive_lagrange`: every intermediate of the derivation, as sympy objects.
 
-    Attributes: ``q`` (joint symbols, only for display), ``v``/``a`` (joint rate and
+    Attributes: ``v``/``a`` (joint rate and
     acceleration symbols ``dphi0 …``/``ddphi0 …``), ``bodies`` (list of :class:`BodyTerms`),
     ``M`` (5×5), ``kinetic_energy``, ``potential_energy``, ``g`` (5×1), ``christoffel``
     (nested list ``[i][j][k]``), ``C`` (5×5, in ``v``), ``tau`` (5×1, in ``v``, ``a``),
@@ -341,13 +335,7 @@ class LagrangeDerivation:
         return {name: int(sp.count_ops(getattr(self, name))) for name in ("M", "C", "g", "tau")}
 
 
-def _vee(W):
-    import sympy as sp
-
-    return sp.Matrix([W[2, 1], W[0, 2], W[1, 0]])
-
-
-def _body_parameters(body: BodyInertia, symbolic: bool, gravity):
+def _body_parameters(body: BodyInertia, symbolic: bool):
     """Return (mass, com 3×1, inertia 3×3, {symbol: value}) as exact numbers or as symbols."""
     import sympy as sp
 
@@ -419,7 +407,7 @@ def derive_lagrange(
     for body in bodies:
         if body.name not in frames:
             raise ValueError(f"body name must be one of {sorted(set(frames) - {'tcp'})}, got {body.name!r}")
-        mass, com, inertia, values = _body_parameters(body, symbolic, g0)
+        mass, com, inertia, values = _body_parameters(body, symbolic)
         parameters.update(values)
         T = frames[body.name]
         R, origin = T[:3, :3], T[:3, 3]

@@ -204,6 +204,7 @@ def test_forward_dynamics_conserves_energy_and_follows_aba():
 
 
 # ------------------------------------------------------------------ variants
+@pytest.mark.slow
 def test_payload_model_equals_pinocchio_with_payload():
     I = np.array([[0.05, 0.0, 0.01], [0.0, 0.04, 0.0], [0.01, 0.0, 0.02]])
     robot = ROBOT.with_payload(5.0, (0.08, -0.03, -0.05), I)
@@ -262,11 +263,12 @@ def test_symbolic_parameter_derivation_equals_numeric_one():
 
 # ------------------------------------------------------------------ cache
 def test_cache_is_reused_and_detects_stale_entries(tmp_path, monkeypatch):
-    first = LagrangeModel.from_params(cache_dir=tmp_path)
-    assert not first.cache_info["cache_hit"]
+    path = tmp_path / MODEL.cache_info["path"].name
+    assert not LagrangeModel.from_params(cache_dir=tmp_path, use_cache=False).cache_info["cache_hit"]
+    assert not path.exists()  # use_cache=False neither reads nor writes
+    path.write_bytes(MODEL.cache_info["path"].read_bytes())  # the valid entry of the default cache
     second = LagrangeModel.from_params(cache_dir=tmp_path)
-    assert second.cache_info["cache_hit"] and second.source == first.source
-    path = first.cache_info["path"]
+    assert second.cache_info["cache_hit"] and second.source == MODEL.source
     # an entry whose key does not match (e.g. written by other code) is rebuilt, not trusted
     entry = pickle.loads(path.read_bytes())
     entry["key"] = "0" * 64
@@ -337,3 +339,12 @@ def test_from_robot_rejects_a_robot_it_does_not_describe():
     tampered.model.inertias[5] = tampered.model.inertias[5] + tampered.model.inertias[5]
     with pytest.raises(ValueError, match="kg"):
         LagrangeModel.from_robot(tampered)
+
+
+def test_unwritable_cache_warns_and_still_builds_the_model(tmp_path):
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("a file where the cache folder should be")
+    with pytest.warns(UserWarning, match="could not write"):
+        model = LagrangeModel.from_params(cache_dir=blocker)
+    q = np.array([0.1, 0.2, 0.3, 0.4, 0.8])
+    np.testing.assert_allclose(model.gravity_torques(q), MODEL.gravity_torques(q), rtol=1e-15)
