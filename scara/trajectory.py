@@ -243,10 +243,11 @@ def _durations_from_peak_velocity(distance: float, v: float, a_max: float, j_max
 
 def _minimum_time_peak_velocity(distance: float, v_max: float, a_max: float, j_max: float) -> float:
     """Return the peak velocity of the minimum-time profile over ``distance > 0``."""
-    if distance >= 2 * a_max**3 / j_max**2:  # without a velocity limit, a_max would be reached
-        v_free = a_max / 2 * (math.sqrt((a_max / j_max) ** 2 + 4 * distance / a_max) - a_max / j_max)
+    t_j = a_max / j_max  # duration of a full jerk ramp
+    if distance >= 2 * a_max * t_j * t_j:  # = 2·a³/j²: without a velocity limit, a_max would be reached
+        v_free = a_max / 2 * (math.sqrt(t_j * t_j + 4 * distance / a_max) - t_j)  # root of v²/a + v·t_j = D
     else:  # D = 2·v·sqrt(v/j)
-        v_free = (distance**2 * j_max / 4) ** (1 / 3)
+        v_free = (distance * math.sqrt(j_max) / 2) ** (2 / 3)  # no underflow of D² for tiny D
     return min(v_max, v_free)
 
 
@@ -258,23 +259,30 @@ def _stretched_peak_velocity(distance: float, duration: float, v_min_time: float
         b = duration - a_max / j_max
         disc = max(b * b - 4 * distance / a_max, 0.0)
         return 2 * distance / (b + math.sqrt(disc))  # = a/2·(b - sqrt(disc)), without cancellation
-    # T = D/u² + 2u/sqrt(j) with u = sqrt(v):  u³ + b·u² + c = 0 with b = -T·sqrt(j)/2, c = D·sqrt(j)/2.
-    # Its roots are u1 < 0 < u2 <= T·sqrt(j)/4 < u3 (the product is -c < 0, f(0) = c > 0 and the
-    # cruise condition is u <= T·sqrt(j)/4); u2 by the trigonometric formula (three real roots),
-    # then Newton steps to polish the last bits.
+    # T = D/u² + 2u/sqrt(j) with u = sqrt(v), i.e. f(u) = (2u/sqrt(j) - T)·u² + D = 0. On the bracket
+    # [sqrt(D/T), T·sqrt(j)/4] (f > 0 at the left end; f <= 0 at the right end, the no-cruise limit,
+    # for every T above the minimum) f decreases and has exactly the root we want. The fixed point
+    # u = sqrt(D/(T - 2u/sqrt(j))) contracts with rate u/(T·sqrt(j) - 2u) <= 1/2 and is exact for long
+    # stretches; two of its steps start a bracketed Newton iteration. (The trigonometric formula for
+    # the cubic's middle root loses all digits when u << T·sqrt(j), so it is not used.)
     sj = math.sqrt(j_max)
-    b = -duration * sj / 2
-    c = distance * sj / 2
-    p = -b * b / 3  # depressed cubic x³ + p·x + q = 0 with u = x - b/3
-    q = 2 * b**3 / 27 + c
-    r = math.sqrt(-p / 3)
-    phi = math.acos(max(-1.0, min(1.0, 3 * q / (2 * p * r))))
-    u = 2 * r * math.cos(phi / 3 - 2 * math.pi / 3) - b / 3  # k = 1 of x_k = 2r·cos(phi/3 - 2πk/3): the middle root
-    for _ in range(8):  # the formula cancels for long stretches (u << T·sqrt(j)): Newton recovers the digits
-        step = (u * u * (u + b) + c) / (u * (3 * u + 2 * b))
-        u -= step
-        if abs(step) <= 4e-16 * u:
+    lo, hi = math.sqrt(distance / duration), duration * sj / 4
+    u = lo
+    for _ in range(2):
+        u = math.sqrt(distance / (duration - 2 * u / sj))
+    for _ in range(100):
+        f = (2 * u / sj - duration) * u * u + distance
+        if f > 0:
+            lo = u
+        else:
+            hi = u
+        u_new = u - f / (2 * u * (3 * u / sj - duration))
+        if not lo <= u_new <= hi:
+            u_new = (lo + hi) / 2
+        if abs(u_new - u) <= 4e-16 * u:
+            u = u_new
             break
+        u = u_new
     return min(u * u, v_min_time)
 
 
@@ -334,6 +342,11 @@ def _seven_phase_profile(d: float, v_max: float, a_max: float, j_max: float, T: 
     v = _minimum_time_peak_velocity(D, v_max, a_max, j_max)
     t_j, t_a, t_v = _durations_from_peak_velocity(D, v, a_max, j_max)
     t_min = 4 * t_j + 2 * t_a + t_v
+    if not math.isfinite(t_min):
+        raise ValueError(
+            f"distance={d!r} with v_max={v_max:g}, a_max={a_max:g}, j_max={j_max:g} gives a duration "
+            "that overflows; scale the units"
+        )
     if T is not None:
         if T < t_min * (1 - _REL_TOL):
             raise ValueError(
@@ -610,7 +623,14 @@ def profile_from_phases(durations, jerks, v_max=None, a_max=None, j_max=None) ->
 
 
 def _profile_from_ruckig(prof, limits: MotionLimits, i: int) -> Profile:
-    return profile_from_phases(prof.t, prof.j, limits.v_max[i], limits.a_max[i], limits.j_max[i])
+    """Ruckig's phases as a :class:`Profile` (what :func:`profile_from_phases` does, without its checks)."""
+    distance = float(prof.p[-1] - prof.p[0])
+    peak_v, peak_a = max(abs(x) for x in prof.v), max(abs(x) for x in prof.a)
+    if distance == 0:
+        case = CASE_ZERO_DISTANCE
+    else:
+        case = _case_from_limits_reached(peak_a >= limits.a_max[i] * (1 - 1e-9), peak_v >= limits.v_max[i] * (1 - 1e-9))
+    return Profile(prof.t, prof.j, distance, limits.v_max[i], limits.a_max[i], limits.j_max[i], case)
 
 
 def _plan_ruckig(q_start, q_goal, limits: MotionLimits) -> JointTrajectory:

@@ -200,6 +200,19 @@ def test_seven_phase_profile_stretch_gives_exact_duration_within_limits(distance
     np.testing.assert_allclose(np.trapezoid(p.sample(t)[1], t), distance, rtol=1e-6)
 
 
+@pytest.mark.parametrize("stretch", [1 + 1e-9, 1e4, 1e8, 1e12])
+@pytest.mark.parametrize("distance", [0.01, 0.099, 1.0, 100.0])
+def test_seven_phase_profile_extreme_stretch_keeps_the_distance(distance, stretch):
+    """Long stretches drive the cubic's root far below its scale, where closed forms cancel."""
+    T = seven_phase_profile(distance, V, A, J).duration * stretch
+    p = seven_phase_profile(distance, V, A, J, duration=T)
+    np.testing.assert_allclose(p.duration, T, rtol=1e-15)
+    np.testing.assert_allclose(p.sample(np.nextafter(T, 0))[0], distance, rtol=1e-13)
+    # peak velocity close to D/T for long stretches (almost all of the time is cruise)
+    if stretch > 1e3:
+        np.testing.assert_allclose(p.peak_velocity, distance / T, rtol=10 / stretch**0.5)
+
+
 def test_seven_phase_profile_stretch_hand_derived():
     """D = 1, T = 2 with the course limits: v from v²/a - (T - a/j)·v + D = 0 (smaller root)."""
     v = 2.5 * (1.9 - math.sqrt(1.9**2 - 0.8))
@@ -243,9 +256,13 @@ def test_seven_phase_profile_rejects_invalid_distance(bad):
 
 
 def test_seven_phase_profile_very_short_and_long_moves():
-    tiny = seven_phase_profile(1e-12, V, A, J)
-    np.testing.assert_allclose(tiny.durations[0], (1e-12 / (2 * J)) ** (1 / 3), rtol=1e-12)
-    assert tiny.case == CASE_NO_LIMIT_REACHED
+    for d in (1e-12, 1e-200):  # D² would underflow for the second
+        tiny = seven_phase_profile(d, V, A, J)
+        np.testing.assert_allclose(tiny.durations[0], (d / (2 * J)) ** (1 / 3), rtol=1e-12)
+        np.testing.assert_allclose(tiny.sample(np.nextafter(tiny.duration, 0))[0], d, rtol=1e-12)
+        assert tiny.case == CASE_NO_LIMIT_REACHED
+    with pytest.raises(ValueError, match="overflows"):
+        seven_phase_profile(1e308, 1e-3, 1e-3, 1e-3)
     huge = seven_phase_profile(1e6, V, A, J)
     np.testing.assert_allclose(huge.duration, 1e6 / V + V / A + A / J, rtol=1e-14)
 
