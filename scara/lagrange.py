@@ -589,7 +589,7 @@ def _read_cache(path: Path, key: str) -> dict | None:
     try:
         with open(path, "rb") as fh:
             entry = pickle.load(fh)
-    except FileNotFoundError:
+    except (FileNotFoundError, NotADirectoryError):
         return None
     except Exception as exc:  # a corrupt or foreign file: rebuild, but say so
         warnings.warn(f"ignoring unreadable Lagrange cache {path}: {exc!r}", stacklevel=3)
