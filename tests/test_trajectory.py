@@ -412,3 +412,30 @@ def test_profile_from_phases_rejects_bad_phases():
         profile_from_phases(good_t, [np.nan, *good_j[1:]])
     p = profile_from_phases(good_t, good_j)  # limits default to the peaks: both reached
     assert p.case == CASE_BOTH_LIMITS_REACHED and p.v_max == pytest.approx(2.0) and p.j_max == 50.0
+
+
+def test_course_move_uses_the_first_ik_solution_of_the_task3_pose():
+    """Without depending on scara.ik: a stand-in robot records the pose it is asked for."""
+    from scara.description import ScaraParameters, task3_pose
+    from scara.trajectory import course_move
+
+    class StandIn:
+        params = ScaraParameters()
+        asked = []
+
+        def ik(self, T):
+            self.asked.append(np.asarray(T))
+            return [np.array([0.4, 0.3, -1.2, 0.5, 0.95]), np.array([-0.4, 0.3, 1.2, -0.5, 0.95])]
+
+    robot = StandIn()
+    traj = course_move(robot=robot)
+    np.testing.assert_array_equal(robot.asked[0], task3_pose())
+    np.testing.assert_array_equal(traj.q_start, [0, 0, 0, 0, 0.7])
+    np.testing.assert_allclose(traj.sample(traj.duration)[0], [0.4, 0.3, -1.2, 0.5, 0.95], atol=1e-15)
+
+    class NoSolution(StandIn):
+        def ik(self, T):
+            return []
+
+    with pytest.raises(RuntimeError, match="no IK solution"):
+        course_move(robot=NoSolution())
