@@ -91,6 +91,14 @@ def _compare_single(distance, v_max, a_max, j_max, n_times=40):
     np.testing.assert_allclose(s, ref[:, 0], rtol=0, atol=1e-9 * abs(distance) + 1e-12)
     np.testing.assert_allclose(v, ref[:, 1], rtol=0, atol=1e-9 * v_max + a_max * time_rounding)
     np.testing.assert_allclose(a, ref[:, 2], rtol=0, atol=1e-9 * a_max + j_max * time_rounding)
+    # 4. limits, on the samples and at the phase boundaries (where |v| and |a| peak)
+    for x, bound in (
+        (v, v_max),
+        (a, a_max),
+        (np.array([p.peak_velocity]), v_max),
+        (np.array([p.peak_acceleration]), a_max),
+    ):
+        assert np.all(np.abs(x) <= bound * (1 + 1e-12))
     return p
 
 
