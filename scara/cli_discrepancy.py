@@ -55,6 +55,18 @@ def _cmd_diagnose(args) -> int:
     if (out / "report.md").exists() and not args.force:
         raise OutputFolderError(f"--out {str(out)!r} already holds a report.md; pass --force to overwrite it")
     robot = robot_from_urdf(args.urdf, tcp_frame=args.tcp_frame)
+    if args.urdf is not None:
+        # joints of the URDF without columns in the campaign (e.g. gripper fingers) are locked at zero
+        names = load_campaign(campaign_dir, cutoff_hz=args.cutoff).joint_names
+        unknown = [j for j in names if j not in robot.joint_names]
+        if unknown:
+            raise ValueError(f"campaign joints {unknown} are not joints of {args.urdf} ({list(robot.joint_names)})")
+        locked = [j for j in robot.joint_names if j not in names]
+        if locked:
+            from scara.discrepancy.panda import lock_joints
+
+            print(f"locking joints without measurements at zero: {', '.join(locked)}")
+            lock_joints(robot, locked)
     kinds = dict(zip(robot.joint_names, joint_kinds(robot)))
     campaign = load_campaign(campaign_dir, joint_names=robot.joint_names, joint_kinds=kinds, cutoff_hz=args.cutoff)
     diag = diagnose(

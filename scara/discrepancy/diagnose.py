@@ -372,13 +372,11 @@ def robot_from_urdf(path=None, tcp_frame: str | None = None):
     if tcp_frame is None:
         model = pin.buildModelFromXML(text)
         tcp_frame = "tcp" if model.existFrame("tcp") else model.frames[len(model.frames) - 1].name
-    dirs = [urdf.parent] + list(urdf.parents)[:4]
-    try:
-        import example_robot_data
+    import sysconfig
 
-        dirs.append(Path(example_robot_data.getModelPath("panda_description/urdf/panda.urdf")).parent)
-    except Exception:  # noqa: BLE001 - optional location of meshes only
-        pass
+    # package://<pkg>/... meshes: next to the URDF, its parents, and the share folder of the cmeel wheels
+    dirs = [urdf.parent] + list(urdf.parents)[:5]
+    dirs.append(Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share")
     from scara.robot import load_robot as _course  # the course URDF keeps its parameters
 
     course = _course()

@@ -1,0 +1,168 @@
+"""Real measured data: the Franka Emika Panda exciting trajectory as a campaign (``../shared/data/panda``).
+
+The data (Gaz, Cognetti, Oliva, Robuffo Giordano, De Luca, RA-L 2019; GPL-3.0) are read in place
+and never copied into the repository. :func:`panda_campaign` writes a campaign in the spec's format
+into a folder you choose (a temporary or output folder): it drops the 1,131 repeated logger rows
+(README of the data), keeps the motion from 0.5 s to 20.5 s (the Fourier part; the cosine ramps are
+left out), and cuts it into ``segments`` whole segments of equal length; the last one is marked
+``"role": "heldout"`` in its sidecar. Columns are named after the URDF's joints ``panda_joint1..7``.
+The commanded positions ``q_cmd_*`` are the integral of the commanded velocity ``gen_dq.txt`` from
+``gen_q0.txt`` (trapezoidal rule on the generator's own time grid, interpolated onto the robot's time
+stamps); the measured velocities of the log are not used (the workflow derives its own).
+
+The nominal model is ``panda_description/urdf/panda.urdf`` of example-robot-data with the two finger
+joints locked (they are not measured): :func:`panda_robot`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sysconfig
+from pathlib import Path
+
+import numpy as np
+
+from scara.measurements import FORMAT_VERSION, write_run
+
+PANDA_JOINTS = tuple(f"panda_joint{k}" for k in range(1, 8))
+
+
+def panda_data_dir() -> Path:
+    """Return the folder of the Panda data (``$SCARA_PANDA_DATA`` or ``<repo>/../shared/data/panda``)."""
+    env = os.environ.get("SCARA_PANDA_DATA")
+    return Path(env) if env else Path(__file__).resolve().parents[3] / "shared" / "data" / "panda"
+
+
+def panda_urdf_path() -> Path:
+    """Return the path of example-robot-data's ``panda.urdf`` (installed with the ``example-robot-data`` wheel)."""
+    share = Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share"
+    return share / "example-robot-data" / "robots" / "panda_description" / "urdf" / "panda.urdf"
+
+
+def lock_joints(robot, names, q_locked=None):
+    """Return ``robot`` with the named joints locked (Pinocchio ``buildReducedModel``), in place.
+
+    ``q_locked`` : shape (nq,) of the full model (default: the neutral configuration).
+    """
+    import pinocchio as pin
+
+    names = list(names)
+    if not names:
+        return robot
+    unknown = [n for n in names if not robot.model.existJointName(n)]
+    if unknown:
+        raise ValueError(f"names must be joints of {robot.source}, got {unknown} (joints: {list(robot.joint_names)})")
+    ids = [robot.model.getJointId(n) for n in names]
+    q_ref = pin.neutral(robot.model) if q_locked is None else np.asarray(q_locked, dtype=float)
+    tcp_name = robot.tcp_frame
+    model, (collision, visual) = pin.buildReducedModel(
+        robot.model, [robot.collision_model, robot.visual_model], ids, q_ref
+    )
+    robot.model, robot.collision_model, robot.visual_model = model, collision, visual
+    robot.data = model.createData()
+    robot.tcp_frame_id = model.getFrameId(tcp_name)
+    robot.joint_names = tuple(model.names[1:])
+    robot.nq = model.nq
+    robot.lower = np.array(model.lowerPositionLimit, dtype=float)
+    robot.upper = np.array(model.upperPositionLimit, dtype=float)
+    robot.velocity_limit = np.array(model.velocityLimit, dtype=float)
+    robot.effort_limit = np.array(model.effortLimit, dtype=float)
+    robot.source = f"{robot.source} (locked: {', '.join(names)})"
+    return robot
+
+
+def panda_robot():
+    """Return the Panda nominal model (fingers locked) with TCP frame ``panda_hand_tcp``."""
+    from scara.discrepancy.diagnose import robot_from_urdf
+
+    path = panda_urdf_path()
+    if not path.is_file():
+        raise ValueError(f"example-robot-data's panda.urdf is not installed at {path}")
+    robot = robot_from_urdf(path, tcp_frame="panda_hand_tcp")
+    return lock_joints(robot, ["panda_finger_joint1", "panda_finger_joint2"])
+
+
+def _read_column_file(path: Path, n_cols: int) -> np.ndarray:
+    return np.loadtxt(path).reshape(-1, n_cols)
+
+
+def load_panda_log(data_dir=None) -> dict:
+    """Read the Panda log; return ``t`` (n,), ``q``, ``tau`` (n, 7) and ``q_cmd`` (n, 7), repeated rows dropped."""
+    folder = Path(data_dir) if data_dir is not None else panda_data_dir()
+    table = folder / "panda_traj1.csv"
+    if not table.is_file():
+        raise ValueError(f"the Panda data are not at {folder} (expected panda_traj1.csv; see its README)")
+    data = np.loadtxt(table, delimiter=",", skiprows=1)
+    signals = data[:, 1:]
+    repeated = np.r_[False, np.all(signals[1:] == signals[:-1], axis=1)]
+    data = data[~repeated]
+    t, q, tau = data[:, 0], data[:, 1:8], data[:, 15:22]
+    raw = folder / "raw" / "Trajectory_1"
+    q_cmd = q.copy()
+    if (raw / "gen_dq.txt").is_file():
+        t_gen = np.loadtxt(raw / "gen_time.txt")
+        dq_gen = _read_column_file(raw / "gen_dq.txt", 7)[: len(t_gen)]
+        q0 = np.loadtxt(raw / "gen_q0.txt")
+        steps = 0.5 * (dq_gen[1:] + dq_gen[:-1]) * np.diff(t_gen)[:, None]
+        q_gen = q0 + np.vstack([np.zeros(7), np.cumsum(steps, axis=0)])
+        q_cmd = np.column_stack([np.interp(t, t_gen, q_gen[:, j]) for j in range(7)])
+    return {"t": t, "q": q, "tau": tau, "q_cmd": q_cmd, "repeated_rows_dropped": int(repeated.sum())}
+
+
+def panda_campaign(out_dir, segments: int = 4, t_start: float = 0.5, t_end: float = 20.5, data_dir=None) -> Path:
+    """Write the Panda log as a campaign of ``segments`` whole segments into ``out_dir``; return it.
+
+    The last segment is held out (``"role": "heldout"`` in its sidecar). ``out_dir`` must be new or empty.
+    """
+    if int(segments) < 2:
+        raise ValueError(f"segments must be >= 2 (fitting and held-out), got {segments!r}")
+    out = Path(out_dir).resolve()
+    source = (Path(data_dir) if data_dir is not None else panda_data_dir()).resolve()
+    if out == source or source in out.parents:
+        raise ValueError(f"out_dir {str(out)!r} is inside the data folder {str(source)!r}; refusing to write there")
+    if out.exists() and any(out.iterdir()):
+        raise ValueError(f"out_dir {str(out)!r} is not empty")
+    log = load_panda_log(data_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    edges = np.linspace(t_start, t_end, int(segments) + 1)
+    for k in range(int(segments)):
+        sel = (log["t"] >= edges[k]) & (log["t"] < edges[k + 1])
+        meta = {
+            "robot": "franka_panda",
+            "format": FORMAT_VERSION,
+            "controller": {"name": "franka joint impedance/position (not documented upstream)"},
+            "reference_temperature": 25.0,
+            "payload_kg": 0.0,
+            "joint_names": list(PANDA_JOINTS),
+            "role": "heldout" if k == int(segments) - 1 else "fit",
+            "notes": (
+                f"segment {k} ({edges[k]:.2f}-{edges[k + 1]:.2f} s) of the Panda exciting trajectory 1 "
+                "(Gaz et al., RA-L 2019; GPL-3.0; github.com/marcocognetti/FrankaEmikaPandaDynModel); "
+                f"{log['repeated_rows_dropped']} repeated logger rows dropped; q_cmd integrated from gen_dq"
+            ),
+        }
+        write_run(
+            out, f"segment_{k}", log["t"][sel], log["q_cmd"][sel], log["q"][sel], log["tau"][sel], PANDA_JOINTS, meta
+        )
+    (out / "README.txt").write_text(
+        "Converted from the Franka Emika Panda data (GPL-3.0), see " + str(source) + "/README.md\n"
+    )
+    return out
+
+
+def panda_summary(diag) -> dict:
+    """Return per-joint held-out torque RMS before/after and the named effects, for notebooks and the README."""
+    rows = {}
+    for j in diag.context.joint_names:
+        b, a = diag.rms_before[f"tau_{j}"], diag.rms_after[f"tau_{j}"]
+        rows[j] = {"rms_before": b, "rms_after": a, "reduction": 1 - a / b if b else 0.0}
+    return {"effects": [(e.name, e.joint) for e in diag.effects], "per_joint": rows}
+
+
+if __name__ == "__main__":  # pragma: no cover - manual use
+    import sys
+
+    print(json.dumps({"data": str(panda_data_dir()), "urdf": str(panda_urdf_path())}))
+    if len(sys.argv) > 1:
+        print(panda_campaign(sys.argv[1]))
