@@ -33,7 +33,9 @@ of the joints' minimum durations unless that duration falls into a *blocked inte
 joint (a range of durations no profile can realise, which appears for moves starting or ending in
 motion). Rest-to-rest moves have none, since ``T(v)`` above covers every duration from the
 minimum up, so Ruckig's synchronised duration equals ours; and its synchronised profiles for
-the faster joints are the same reduced-velocity profiles (positions agree to ~1e-13).
+the faster joints are the same reduced-velocity profiles (positions agree to ~1e-13). One
+difference on purpose: Ruckig takes a distance of at most about ``1e-14`` (10·eps, absolute) as
+already reached (duration 0); we plan it like any other move (duration ``(32·D/j_max)^(1/3)``).
 
 Examples
 --------

@@ -204,3 +204,14 @@ def test_plan_ptp_synchronised_duration_equals_ruckig_everywhere(move):
     ref = np.array([theirs.at_time(x) for x in t])[:, 0]  # positions (n_t, n)
     scale = max(float(np.abs(q1 - q0).max()), 1e-300)
     np.testing.assert_allclose(ours.sample(t)[0], ref.reshape(len(t), -1), rtol=0, atol=1e-9 * scale + 1e-15)
+
+
+def test_ruckig_skips_moves_below_its_precision_and_we_do_not():
+    """The one documented difference: Ruckig calls |D| <= ~10·eps 'reached'; we plan the tiny move."""
+    for d in (1e-15, 2e-15):
+        assert _ruckig_single(d, 2.0, 5.0, 50.0).duration == 0.0
+        np.testing.assert_allclose(
+            seven_phase_profile(d, 2.0, 5.0, 50.0).duration, (32 * d / 50.0) ** (1 / 3), rtol=1e-12
+        )
+    for d in (1e-14, 1e-13):
+        _compare_single(d, 2.0, 5.0, 50.0)
