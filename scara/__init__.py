@@ -26,6 +26,7 @@ _LAZY = {
     "dh_transforms": "scara.dh",
     "UnreachableError": "scara.ik",
     "simulate": "scara.simulation",
+    "LagrangeModel": "scara.lagrange",
 }
 
 __all__ = ["JOINT_NAMES", "ScaraParameters", "__version__", *_LAZY]
