@@ -49,7 +49,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -139,6 +140,7 @@ class SimulationResult:
     q_ref, v_ref, a_ref : the reference;  tcp, tcp_ref : TCP positions in frame 0, shape (n, 3) [m]
     motor_work, extra_work : shape (n,) [J], work done since ``t[0]`` (same integrator as the state)
     torque_limit : shape (5,);  controller, integrator, dt;  wall_time : seconds spent in ``simulate``
+    robot : the plant (for the TCP path, computed from ``q`` on first access of ``tcp``)
     """
 
     t: np.ndarray
@@ -151,8 +153,6 @@ class SimulationResult:
     q_ref: np.ndarray
     v_ref: np.ndarray
     a_ref: np.ndarray
-    tcp: np.ndarray
-    tcp_ref: np.ndarray
     motor_work: np.ndarray
     extra_work: np.ndarray
     torque_limit: np.ndarray
@@ -160,6 +160,17 @@ class SimulationResult:
     integrator: str
     dt: float
     wall_time: float
+    robot: object = field(repr=False, compare=False, default=None)
+
+    @cached_property
+    def tcp(self) -> np.ndarray:
+        """TCP positions ``p_0_tcp`` along the simulated motion, shape (n, 3) [m] (computed on first use)."""
+        return tcp_positions(self.robot, self.q)
+
+    @cached_property
+    def tcp_ref(self) -> np.ndarray:
+        """TCP positions along the reference, shape (n, 3) [m] (computed on first use)."""
+        return tcp_positions(self.robot, self.q_ref)
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -265,8 +276,6 @@ def simulate(
     t = dt * np.arange(n)
     if not (np.all(np.isfinite(rec["q"])) and np.all(np.isfinite(rec["v"]))):
         raise RuntimeError(f"simulation diverged (non-finite state); reduce dt={dt:g} s or the gains kp={kp.tolist()}")
-    tcp = tcp_positions(robot, rec["q"])
-    tcp_ref = tcp_positions(robot, q_r[::2])
     return SimulationResult(
         t=t,
         q=rec["q"],
@@ -278,8 +287,6 @@ def simulate(
         q_ref=q_r[::2].copy(),
         v_ref=v_r[::2].copy(),
         a_ref=a_r[::2].copy(),
-        tcp=tcp,
-        tcp_ref=tcp_ref,
         motor_work=rec["motor_work"],
         extra_work=rec["extra_work"],
         torque_limit=limit,
@@ -287,6 +294,7 @@ def simulate(
         integrator=integrator,
         dt=dt,
         wall_time=time.perf_counter() - wall_start,
+        robot=robot,
     )
 
 
@@ -308,9 +316,10 @@ def tcp_positions(robot, qs) -> np.ndarray:
 def _integrate(integrator, plant, ctrl, controller, ff, kp, kd, limit, extras, q, v, dt, n) -> dict:
     kernel = _rk4 if integrator == "rk4" else _semi_implicit_euler
     args = (plant, ctrl, controller, ff, np.hstack([np.diag(kp), np.diag(kd)]), extras, q, v, dt, n)
-    rec = kernel(*args, None)
-    if np.any(np.abs(rec["stage_tau"]) > limit):
-        rec = kernel(*args, limit)
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported by simulate()
+        rec = kernel(*args, None)
+        if np.any(np.abs(rec["stage_tau"]) > limit):
+            rec = kernel(*args, limit)
     return rec
 
 
@@ -325,6 +334,7 @@ def _rk4(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
     demand = np.empty((n, nq))  # unsaturated motor torque at the samples
     weights = np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
     stages = ((0, 0.0, 0.5 * dt), (1, 0.5 * dt, 0.5 * dt), (1, 0.5 * dt, dt), (2, dt, 0.0))
+    ff_rows = list(ff)  # list indexing is cheaper than 2-D array indexing in the loop
     x = np.concatenate([q, v])
     for k in range(n - 1):
         X[k] = x
@@ -332,9 +342,9 @@ def _rk4(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
         for s, (dj, dt_stage, c_next) in enumerate(stages):
             qs, vs = xs[:nq], xs[nq:]
             if ct:
-                tau = rnea(cm, cd, qs, vs, ff[2 * k + dj] - G @ xs)
+                tau = rnea(cm, cd, qs, vs, ff_rows[2 * k + dj] - G @ xs)
             else:
-                tau = ff[2 * k + dj] - G @ xs + gravity(cm, cd, qs)
+                tau = ff_rows[2 * k + dj] - G @ xs + gravity(cm, cd, qs)
             if s == 0:
                 demand[k] = tau
             if limit is not None:
@@ -364,38 +374,38 @@ def _rk4(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
 def _semi_implicit_euler(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
     model, data, cm, cd = plant.model, plant.data, ctrl.model, ctrl.data
     rnea, aba, gravity, minimum, maximum = pin.rnea, pin.aba, pin.computeGeneralizedGravity, np.minimum, np.maximum
-    nq, ct = plant.nq, controller == "computed_torque"
-    X = np.empty((n, 2 * nq))
-    A = np.empty((max(n - 1, 1), nq))
-    TAU = np.empty((max(n - 1, 1), nq))
-    EXT = np.zeros((max(n - 1, 1), nq))
-    demand = np.empty((n, nq))
-    x = np.concatenate([q, v])
-    q, v = x[:nq].copy(), x[nq:].copy()
+    nq, ct, steps = plant.nq, controller == "computed_torque", max(n - 1, 1)
+    kp, kd = np.diag(G[:, :nq]).copy(), np.diag(G[:, nq:]).copy()
+    Q, V = np.empty((n, nq)), np.empty((n, nq))
+    A, TAU, EXT = np.empty((steps, nq)), np.empty((steps, nq)), np.zeros((steps, nq))
+    demand = None if limit is None else np.empty((n, nq))  # unsaturated torque (= TAU if there is no limit)
+    ff_steps = list(ff[::2])  # list indexing is cheaper than 2-D array indexing in the loop
+    q, v = q.copy(), v.copy()
     for k in range(n - 1):
-        X[k, :nq] = q
-        X[k, nq:] = v
+        Q[k] = q
+        V[k] = v
         if ct:
-            tau = rnea(cm, cd, q, v, ff[2 * k] - G @ X[k])
+            tau = rnea(cm, cd, q, v, ff_steps[k] - kp * q - kd * v)
         else:
-            tau = ff[2 * k] - G @ X[k] + gravity(cm, cd, q)
-        demand[k] = tau
+            tau = ff_steps[k] - kp * q - kd * v + gravity(cm, cd, q)
         if limit is not None:
+            demand[k] = tau
             minimum(tau, limit, out=tau)
             maximum(tau, -limit, out=tau)
         TAU[k] = tau
         if extras:
             EXT[k] = _call_extra(extras, k * dt, q, v)
             tau = tau + EXT[k]
-        a = aba(model, data, q, v, tau)
-        A[k] = a
+        A[k] = a = aba(model, data, q, v, tau)
         v = v + dt * a
         q = q + dt * v
-    X[n - 1, :nq] = q
-    X[n - 1, nq:] = v
+    Q[n - 1], V[n - 1] = q, v
+    X = np.hstack([Q, V])
+    if limit is None:
+        demand = np.vstack([TAU[: n - 1], np.empty((1, nq))])
     rec = _finish(X, A[: n - 1], EXT[: n - 1], demand, X[n - 1], n, dt, plant, ctrl, controller, ff, G, extras, limit)
     # Torques are held over each step, so the work of step k is exactly τ_k · (q_{k+1} − q_k).
-    dq = np.diff(X[:, :nq], axis=0)
+    dq = np.diff(Q, axis=0)
     rec["motor_work"] = _cumulative(np.sum(TAU[: n - 1] * dq, axis=1))
     rec["extra_work"] = _cumulative(np.sum(EXT[: n - 1] * dq, axis=1))
     rec["stage_tau"] = TAU[: n - 1]
