@@ -244,19 +244,38 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
     names = effect.parameter_names
     if effect.linear:
         Ys = [effect.regressor(ctx, r, joint) for r in fit_runs]
-        A = np.concatenate(
-            [np.concatenate([Y[ch][r.mask, c, :] * weights[(ch, c)] for (ch, c) in cols]) for Y, r in zip(Ys, fit_runs)]
-        )
+
+        def solve(w):
+            A = np.concatenate(
+                [np.concatenate([Y[ch][r.mask, c, :] * w[(ch, c)] for (ch, c) in cols]) for Y, r in zip(Ys, fit_runs)]
+            )
+            bw = _stack_residual(fit_runs, cols, w)
+            scale = np.linalg.norm(A, axis=0)
+            scale[scale == 0] = 1.0
+            An = A / scale
+            theta = np.linalg.lstsq(An, bw, rcond=None)[0] / scale
+            for _ in range(effect.refine_steps):
+                current, _ = effect.theta_to_parameters(ctx, joint, theta, np.zeros((len(names), len(names))))
+                preds = [effect.predict(ctx, r, joint, current) for r in fit_runs]
+                theta = (
+                    theta + np.linalg.lstsq(An, bw - _stack_prediction(preds, cols, w, fit_runs), rcond=None)[0] / scale
+                )
+            current, _ = effect.theta_to_parameters(ctx, joint, theta, np.zeros((len(names), len(names))))
+            preds = [effect.predict(ctx, r, joint, current) for r in fit_runs]
+            return theta, A, An, bw, preds
+
+        theta, A, An, b, preds = solve(weights)
         if not np.any(A):
             return None
-        scale = np.linalg.norm(A, axis=0)
-        scale[scale == 0] = 1.0
-        An = A / scale
-        theta_n, *_ = np.linalg.lstsq(An, b, rcond=None)
-        theta = theta_n / scale
+        if len(cols) > 1:
+            # second pass: weights from what the first fit leaves (≈ the noise of each column), feasible GLS
+            after = _per_column_sse(fit_runs, cols, preds)
+            weights = {k: 1.0 / max(np.sqrt(sse / n), 1e-15) for k, (sse, n) in after.items()}
+            theta, A, An, b, preds = solve(weights)
+        N, sse0 = len(b), float(b @ b)
         sv = np.linalg.svd(An, compute_uv=False)
         cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
-        resid = b - A @ theta
+        resid = b - _stack_prediction(preds, cols, weights, fit_runs)
         J = A
         parameters_vec = theta
     else:

@@ -95,6 +95,9 @@ class Effect:
     #: Parameters whose relative standard deviation must be small for acceptance.
     primary: tuple[str, ...] = ()
     linear: bool = True
+    #: Linear effects whose ``predict`` is the exact (nonlinear) term get this many Gauss–Newton
+    #: refinements after the linear fit (the regressor serves as the Jacobian).
+    refine_steps: int = 0
     description: str = ""
     #: Note added to the report when the effect is named (e.g. what it cannot be told apart from).
     caveat: str = ""

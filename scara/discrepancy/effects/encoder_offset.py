@@ -1,7 +1,9 @@
 """Encoder offset of one joint: ``q_true = q_meas + Δq`` (a constant angle or length).
 
-Linearised about the measured motion: the TCP error is ``J_p,j(q) Δq`` (translational column of the
-TCP Jacobian) and the torque error ``∂τ_RNEA/∂q_j Δq`` (mostly the gravity torque), both linear in ``Δq``.
+Linearised about the measured motion, the TCP error is ``J_p,j(q) Δq`` (translational column of the
+TCP Jacobian) and the torque error ``∂τ_RNEA/∂q_j Δq`` (mostly the gravity torque): the regressor of
+the linear fit. ``predict`` is the exact shifted-model difference, and the fit takes two Gauss–Newton
+steps with it, so offsets of a degree leave no second-order residual behind.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ class EncoderOffset(Effect):
     parameter_names = ("delta_q",)
     units = {"delta_q": "rad (m for a prismatic joint)"}
     primary = ("delta_q",)
+    refine_steps = 2
     description = "constant joint offset: TCP and gravity-torque errors consistent with a shifted q"
 
     def bounds(self, ctx, joint):
@@ -45,6 +48,32 @@ class EncoderOffset(Effect):
         out = {"tau": dtau[:, :, j : j + 1]}
         if ctx.has_tcp:
             out["tcp"] = Jp[:, :, j : j + 1]
+        return out
+
+    def predict(self, ctx, data, joint, parameters):
+        """Exact term: ``RNEA(q + Δq e_j) − RNEA(q)`` and ``FK(q + Δq e_j) − FK(q)``."""
+        j = ctx.joint_index(joint)
+        dq = float(parameters["delta_q"])
+        model, pdata = ctx.robot.model, ctx.robot.model.createData()
+        shifted = data.q.copy()
+        shifted[:, j] += dq
+        if "encoder_base" not in data.cache:
+            tau0 = np.array([pin.rnea(model, pdata, q, v, a) for q, v, a in zip(data.q, data.v, data.a)])
+            data.cache["encoder_base"] = (tau0, self._tcp(ctx, data.q) if ctx.has_tcp else None)
+        tau0, tcp0 = data.cache["encoder_base"]
+        tau1 = np.array([pin.rnea(model, pdata, q, v, a) for q, v, a in zip(shifted, data.v, data.a)])
+        out = {"tau": tau1 - tau0}
+        if ctx.has_tcp:
+            out["tcp"] = self._tcp(ctx, shifted) - tcp0
+        return out
+
+    @staticmethod
+    def _tcp(ctx, qs):
+        model, pdata = ctx.robot.model, ctx.robot.model.createData()
+        out = np.empty((len(qs), 3))
+        for k, q in enumerate(qs):
+            pin.framesForwardKinematics(model, pdata, q)
+            out[k] = pdata.oMf[ctx.robot.tcp_frame_id].translation
         return out
 
     def true_dynamics(self, plant, joint, parameters, joint_index):
