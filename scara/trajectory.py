@@ -32,10 +32,14 @@ Comparison with Ruckig (``tests/test_trajectory_ruckig.py``): Ruckig synchronise
 of the joints' minimum durations unless that duration falls into a *blocked interval* of another
 joint (a range of durations no profile can realise, which appears for moves starting or ending in
 motion). Rest-to-rest moves have none, since ``T(v)`` above covers every duration from the
-minimum up, so Ruckig's synchronised duration equals ours; and its synchronised profiles for
-the faster joints are the same reduced-velocity profiles (positions agree to ~1e-13). One
-difference on purpose: Ruckig takes a distance of at most about ``1e-14`` (10·eps, absolute) as
-already reached (duration 0); we plan it like any other move (duration ``(32·D/j_max)^(1/3)``).
+minimum up, so Ruckig's synchronised duration equals ours. For course-like limits its
+synchronised profiles of the faster joints are the same reduced-velocity profiles (positions
+agree to ~1e-13); over limits spanning five decades it picks, in ~4 % of random moves, another
+profile of the same duration (e.g. a lower jerk without a cruise). Ruckig also refuses
+synchronised moves longer than 7.6e3 s and its synchronisation step can fail for very long
+stretches; this module has no such limits. One more difference: Ruckig takes a distance of at
+most about ``1e-14`` (10·eps, absolute) as already reached (duration 0); we plan it like any
+other move (duration ``(32·D/j_max)^(1/3)``).
 
 Examples
 --------
@@ -561,11 +565,37 @@ def ruckig_trajectory(q_start, q_goal, limits: MotionLimits, minimum_duration: f
     traj = ruckig.Trajectory(n)
     try:
         result = ruckig.Ruckig(n).calculate(inp, traj)
-    except ruckig.RuckigError as exc:  # raised for invalid input (e.g. zero limits)
-        raise ValueError(f"Ruckig rejected the input: {str(exc).strip().splitlines()[0]}") from exc
+    except ruckig.RuckigError as exc:  # invalid input (e.g. zero limits) or a failed calculation step
+        first_line = str(exc).strip().splitlines()[0].strip()
+        if "limit" in first_line or "invalid" in first_line:
+            raise ValueError(f"Ruckig rejected the input: {first_line}") from exc
+        raise RuntimeError(
+            f"Ruckig could not compute the trajectory: {first_line} (Ruckig's synchronisation can fail "
+            "for very long stretches of a fast joint; method='seven_phase' has no such limit)"
+        ) from exc
+    except ValueError as exc:  # the binding's Result enum lacks some of the library's codes
+        code = next((int(w) for w in str(exc).split() if w.lstrip("-").isdigit()), None)
+        if code == -101:
+            raise RuntimeError(
+                "Ruckig cannot plan this move: its synchronised trajectories are limited to 7.6e3 s "
+                "(ErrorTrajectoryDuration, -101); use method='seven_phase' or faster limits"
+            ) from exc
+        raise RuntimeError(f"Ruckig failed with result code {code} ({_RUCKIG_ERRORS.get(code, 'unknown')})") from exc
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise RuntimeError(f"Ruckig could not compute the trajectory: {result}")
     return traj
+
+
+#: Ruckig's result codes (ruckig/result.hpp), some of which the Python binding cannot name.
+_RUCKIG_ERRORS = {
+    -1: "Error",
+    -100: "ErrorInvalidInput",
+    -101: "ErrorTrajectoryDuration",
+    -102: "ErrorPositionalLimits",
+    -104: "ErrorZeroLimits",
+    -110: "ErrorExecutionTimeCalculation",
+    -111: "ErrorSynchronizationCalculation",
+}
 
 
 def profile_from_phases(durations, jerks, v_max=None, a_max=None, j_max=None) -> Profile:

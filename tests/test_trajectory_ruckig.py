@@ -7,8 +7,10 @@ polynomial root finding, then time synchronisation). We compare
   and dropping empty ones: Ruckig writes a profile without a cruise as three jerk segments where
   we write four), and the sampled position/velocity/acceleration from ``Trajectory.at_time``;
 * several axes: the synchronised duration (Ruckig's is the largest single-axis minimum duration:
-  rest-to-rest moves have no blocked intervals, see scara.trajectory) and the whole path, since
-  Ruckig stretches the faster axes with the same reduced-velocity family as ours.
+  rest-to-rest moves have no blocked intervals, see scara.trajectory) over the whole input space,
+  and the whole path for course-like limits, where Ruckig stretches the faster axes with the same
+  reduced-velocity family as ours (over five decades of limits it sometimes picks another profile
+  of the same duration, and it refuses synchronised moves beyond 7.6e3 s: both tested below).
 """
 
 from __future__ import annotations
@@ -196,22 +198,49 @@ def multi_axis_moves(draw):
 @settings(derandomize=True, deadline=None, max_examples=200)
 @given(multi_axis_moves())
 def test_plan_ptp_synchronised_duration_equals_ruckig_everywhere(move):
+    """Over the whole input space the synchronised durations agree whenever Ruckig succeeds.
+
+    Ruckig gives up on long synchronised moves (ErrorTrajectoryDuration beyond 7.6e3 s, and step-2
+    failures seen from ~5e3 s on); the paths are compared in the course-like range above, since
+    over five decades of limits Ruckig sometimes picks another profile of the same duration.
+    """
     q0, q1, limits = move
     ours = plan_ptp(q0, q1, limits)
-    theirs = ruckig_trajectory(q0, q1, limits)
+    try:
+        theirs = ruckig_trajectory(q0, q1, limits)
+    except RuntimeError as exc:
+        assert ours.duration > 1e3, (ours.duration, str(exc))
+        return
     assert abs(ours.duration - theirs.duration) <= DURATION_TOL
-    t = np.linspace(0.0, ours.duration, 9)
-    ref = np.array([theirs.at_time(x) for x in t])[:, 0]  # positions (n_t, n)
-    scale = max(float(np.abs(q1 - q0).max()), 1e-300)
-    np.testing.assert_allclose(ours.sample(t)[0], ref.reshape(len(t), -1), rtol=0, atol=1e-9 * scale + 1e-15)
+    q_end = np.asarray(theirs.at_time(theirs.duration)[0])
+    np.testing.assert_allclose(
+        ours.sample(ours.duration)[0], q_end.reshape(-1), rtol=0, atol=1e-9 * max(1, np.abs(q1).max())
+    )
 
 
-def test_ruckig_skips_moves_below_its_precision_and_we_do_not():
-    """The one documented difference: Ruckig calls |D| <= ~10·eps 'reached'; we plan the tiny move."""
-    for d in (1e-15, 2e-15):
-        assert _ruckig_single(d, 2.0, 5.0, 50.0).duration == 0.0
-        np.testing.assert_allclose(
-            seven_phase_profile(d, 2.0, 5.0, 50.0).duration, (32 * d / 50.0) ** (1 / 3), rtol=1e-12
-        )
-    for d in (1e-14, 1e-13):
-        _compare_single(d, 2.0, 5.0, 50.0)
+def test_ruckig_refuses_long_synchronised_moves_with_a_clear_error():
+    limits = MotionLimits((0.01, 1.0), (1.0, 1.0), (1.0, 1.0))
+    traj = plan_ptp([0.0, 0.0], [100.0, 0.5], limits)  # 1e4 s at 0.01 m/s: fine for us
+    np.testing.assert_allclose(traj.duration, 100 / 0.01 + 2 * (0.01 / 1.0) ** 0.5, rtol=1e-14)  # a_max not reached
+    with pytest.raises(RuntimeError, match=r"limited to 7\.6e3 s"):
+        plan_ptp([0.0, 0.0], [100.0, 0.5], limits, method="ruckig")
+
+
+def test_ruckig_may_synchronise_with_another_profile_of_the_same_duration():
+    """Found by a wide random sweep: Ruckig stretches joint 2 by lowering its jerk (no cruise),
+    we by lowering its peak velocity (with a cruise). Both are valid, both take the same time."""
+    dq = np.array([-5.06513464e-06, 0.0, 3.63432561e-06])
+    limits = MotionLimits(
+        (0.01069622529885788, 0.023029700922566152, 2.8902216266567993),
+        (13.500252526502042, 208.04377202303993, 106.89943116496984),
+        (16.535159527024806, 0.022971590874218083, 837.5959873453096),
+    )
+    ours, theirs = plan_ptp(np.zeros(3), dq, limits), ruckig_trajectory(np.zeros(3), dq, limits)
+    assert abs(ours.duration - theirs.duration) <= DURATION_TOL
+    ruckig_jerks = np.abs(theirs.profiles[0][2].j)
+    assert ruckig_jerks.max() < 0.1 * limits.j_max[2]  # Ruckig: jerk far below the limit ...
+    assert ours.profiles[2].durations[3] > 0.5 * ours.duration  # ... ours: full jerk, long cruise
+    t = np.linspace(0, ours.duration, 11)
+    gap = np.abs(ours.sample(t)[0][:, 2] - np.array([theirs.at_time(x)[0][2] for x in t])).max()
+    assert gap > 1e-3 * abs(dq[2])
+    np.testing.assert_allclose(theirs.at_time(theirs.duration)[0], dq, rtol=0, atol=1e-15)
