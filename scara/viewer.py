@@ -212,6 +212,15 @@ def set_animation(viz, motion, fps: float = DEFAULT_FPS, repetitions: int = 1000
     return len(q)
 
 
+def draw_floor(viz, size: float = 2.4, color: int = 0xB8BCC4) -> None:
+    """Replace MeshCat's grid by a square floor plate (``size`` [m], top face at z = 0 of frame 0)."""
+    import meshcat.geometry as g
+
+    viz.viewer["/Grid"].set_property("visible", False)
+    viz.viewer["scara_floor"].set_object(g.Box([size, size, 0.01]), g.MeshLambertMaterial(color=color))
+    viz.viewer["scara_floor"].set_transform(_translation([0.0, 0.0, -0.005]))
+
+
 def set_camera(viz, position=(1.7, -2.3, 1.9), target=(0.45, 0.0, 0.6)) -> None:
     """Place the default camera at ``position`` looking at ``target`` (frame 0, z up) [m]."""
     viz.viewer["/Cameras/default"].set_transform(_translation(target))
@@ -237,6 +246,7 @@ def animation_html(robot, motion=None, fps: float = DEFAULT_FPS, tcp_path: bool 
     viz = start_viewer(robot)
     try:
         set_camera(viz)
+        draw_floor(viz)
         if motion is None:
             viz.display(np.asarray(q if q is not None else [0, 0, 0, 0, robot.lower[-1]], dtype=float))
         else:
@@ -284,6 +294,7 @@ def show_demo(robot, interactive: bool, out_dir: Path | None = None, seconds: fl
     print(f"[viewer] MeshCat running at {viz.viewer.url()} (localhost only)", flush=True)
     try:
         set_camera(viz)
+        draw_floor(viz)
         draw_tcp_path(viz, tcp_path_of(robot, result))
         if interactive:
             print("[viewer] playing the course move in real time; press Ctrl-C to stop", flush=True)
