@@ -184,11 +184,12 @@ class SimulationResult:
 
     @property
     def real_time_factor(self) -> float:
-        """Return simulated time / wall-clock time of the ``simulate`` call."""
+        """Return simulated time / wall-clock time of the ``simulate`` call (the TCP path is computed later)."""
         return float((self.t[-1] - self.t[0]) / self.wall_time)
 
-    def mechanical_energy(self, robot) -> np.ndarray:
-        """Return ``T + V`` along the motion from Pinocchio's energy functions, shape (n,) [J]."""
+    def mechanical_energy(self, robot=None) -> np.ndarray:
+        """Return ``T + V`` along the motion from Pinocchio's energy functions, shape (n,) [J] (default: the plant)."""
+        robot = self.robot if robot is None else robot
         model, data = robot.model, robot.data
         return np.array(
             [
