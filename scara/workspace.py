@@ -1,0 +1,266 @@
+"""Workspace of the course robot (task 1): sampling, plots, floor clearance, phi2 collision limit.
+
+* :func:`sample_workspace` draws joint vectors uniformly over the joint limits and evaluates the
+  closed-form FK (:func:`scara.ik.tcp_poses_from_joints`) vectorised — millions of samples per
+  second, with a tqdm progress bar when it takes long.
+* :func:`floor_clearance` is the lowest TCP height over the joint limits, found by bounded
+  optimisation (L-BFGS-B with the Jacobian row of z, started from the lowest samples).
+  Negative means the TCP can go below the floor and the stroke must be shortened by that much.
+* :func:`phi2_collision_limit` is the largest ``|phi2|`` for which the extended quill clears the
+  socket, from the URDF collision cylinders and Pinocchio's (coal) distance computation.
+
+Examples
+--------
+>>> from scara import load_robot
+>>> robot = load_robot()
+>>> round(floor_clearance(robot) * 1e3, 3)        # [mm]
+-44.097
+>>> round(float(np.degrees(phi2_collision_limit(robot))), 2)
+154.69
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from scara.ik import ArmGeometry
+
+_FAST_CHUNK = 500_000
+
+
+# ------------------------------------------------------------------------------ sampling
+def tcp_positions_from_joints(qs, params=None) -> np.ndarray:
+    """Return TCP positions for joint vectors ``qs`` (m, 5), closed form, shape (m, 3) [m].
+
+    The position part of :func:`scara.ik.tcp_poses_from_joints`, without the rotation.
+    """
+    from scara.description import ScaraParameters
+
+    g = ArmGeometry.from_params(params or ScaraParameters())
+    q = np.atleast_2d(np.asarray(qs, dtype=float))
+    if q.ndim != 2 or q.shape[1] != 5:
+        raise ValueError(f"qs must have shape (5,) or (m, 5), got {np.shape(qs)}")
+    c0, s0, c1, s1 = np.cos(q[:, 0]), np.sin(q[:, 0]), np.cos(q[:, 1]), np.sin(q[:, 1])
+    c2, s2 = np.cos(q[:, 2]), np.sin(q[:, 2])
+    arm = g.L1 + g.L2 * c2  # along w = c1 e_r + s1 e_z
+    side = g.L2 * s2  # along e_t
+    axial = g.axis_offset - q[:, 4]  # along a = -s1 e_r + c1 e_z
+    radial = arm * c1 - axial * s1
+    out = np.empty((len(q), 3))
+    out[:, 0] = radial * c0 - side * s0
+    out[:, 1] = radial * s0 + side * c0
+    out[:, 2] = g.shoulder_height + arm * s1 + axial * c1
+    return out
+
+
+@dataclass
+class WorkspaceSamples:
+    """Uniform joint samples and their TCP positions: ``q`` (n, 5), ``p`` (n, 3) [m]."""
+
+    q: np.ndarray
+    p: np.ndarray
+
+
+def sample_workspace(
+    robot,
+    n_samples: int = 1_000_000,
+    seed: int = 0,
+    chunk: int = _FAST_CHUNK,
+    progress: bool | None = None,
+    fixed: dict[int, float] | None = None,
+) -> WorkspaceSamples:
+    """Sample the joint space uniformly within the limits and return the TCP positions.
+
+    Parameters
+    ----------
+    robot : scara.Robot
+    n_samples : int
+        Number of joint vectors (>= 1).
+    seed : int
+        Seed of ``numpy.random.default_rng``.
+    chunk : int
+        Samples per vectorised block.
+    progress : bool or None
+        Show a tqdm progress bar; ``None`` shows it when there are more than 4 chunks.
+    fixed : dict, optional
+        ``{joint index: value}`` held constant (e.g. ``{1: 0.0}``: vertical quill, the classic
+        SCARA plane); each value must lie within that joint's limits.
+
+    Examples
+    --------
+    >>> from scara import load_robot
+    >>> s = sample_workspace(load_robot(), 1000, seed=1)
+    >>> s.q.shape, s.p.shape
+    ((1000, 5), (1000, 3))
+    """
+    n_samples, chunk = int(n_samples), int(chunk)
+    if n_samples < 1 or chunk < 1:
+        raise ValueError(f"n_samples and chunk must be >= 1, got {n_samples}, {chunk}")
+    fixed = dict(fixed or {})
+    for j, v in fixed.items():
+        if j not in range(5) or not (robot.lower[j] <= v <= robot.upper[j]):
+            raise ValueError(f"fixed must map joint indices 0..4 to values within the limits, got {{{j}: {v}}}")
+    rng = np.random.default_rng(seed)
+    q = np.empty((n_samples, 5))
+    p = np.empty((n_samples, 3))
+    starts = range(0, n_samples, chunk)
+    if progress is None:
+        progress = len(starts) > 4
+    if progress:
+        from tqdm.auto import tqdm
+
+        starts = tqdm(starts, desc="workspace samples", unit="chunk")
+    for i in starts:
+        j = min(i + chunk, n_samples)
+        q[i:j] = rng.uniform(robot.lower, robot.upper, (j - i, 5))
+        for k, v in fixed.items():
+            q[i:j, k] = v
+        p[i:j] = tcp_positions_from_joints(q[i:j], robot.params)
+    return WorkspaceSamples(q, p)
+
+
+# ------------------------------------------------------------------------------ floor
+def lowest_tcp_configuration(robot, lower=None, upper=None, n_starts: int = 8, seed: int = 0):
+    """Return ``(z_min [m], q [5])``: the lowest TCP height over the box ``[lower, upper]``.
+
+    Multi-start L-BFGS-B on ``z(q)`` (Pinocchio FK, gradient = row z of the Jacobian), started
+    from the ``n_starts`` lowest of 20 000 uniform samples and from the home pose at full stroke.
+    ``lower``/``upper`` default to the joint limits (shape (5,), [rad, …, m]).
+    """
+    from scipy.optimize import minimize
+
+    lo = robot.lower if lower is None else np.asarray(lower, dtype=float)
+    up = robot.upper if upper is None else np.asarray(upper, dtype=float)
+    if lo.shape != (5,) or up.shape != (5,) or np.any(lo > up) or np.any(lo < robot.lower) or np.any(up > robot.upper):
+        raise ValueError("lower and upper must have shape (5,), lower <= upper, within the robot's joint limits")
+    samples = np.random.default_rng(seed).uniform(lo, up, (20_000, 5))
+    z = tcp_positions_from_joints(samples, robot.params)[:, 2]
+    home = np.clip([0.0, 0.0, 0.0, 0.0, up[4]], lo, up)
+    starts = np.vstack([samples[np.argsort(z)[:n_starts]], home])
+
+    def fun(q):
+        return robot.fk(q)[2, 3], robot.jacobian(q)[2]
+
+    best = (np.inf, None)
+    for q0 in starts:
+        res = minimize(fun, q0, jac=True, method="L-BFGS-B", bounds=list(zip(lo, up)), options={"ftol": 1e-15})
+        if res.fun < best[0]:
+            best = (float(res.fun), np.clip(res.x, lo, up))
+    return best
+
+
+def floor_clearance(robot, lower=None, upper=None) -> float:
+    """Return the lowest TCP height above the floor over the joint limits [m] (negative: below).
+
+    ``-floor_clearance(robot)`` is how much the stroke must be shortened (if positive) so that
+    the TCP never reaches below the floor. See :func:`lowest_tcp_configuration`.
+    """
+    return lowest_tcp_configuration(robot, lower, upper)[0]
+
+
+# ------------------------------------------------------------------------------ socket collision
+def _quill_socket_pairs(robot):
+    """Return a copy of the collision model with the pairs socket–quill, and those pair indices."""
+    gm = robot.collision_model.copy()
+    socket = [i for i, g in enumerate(gm.geometryObjects) if g.parentJoint == 0]
+    h3_joint = robot.model.getJointId("h3")
+    quill = [i for i, g in enumerate(gm.geometryObjects) if g.parentJoint == h3_joint]
+    if len(socket) != 1 or not quill:
+        raise ValueError("collision model must have one fixed socket geometry and quill geometries on joint h3")
+    for i in quill:
+        gm.addCollisionPair(pin.CollisionPair(socket[0], i))
+    return gm
+
+
+def quill_socket_distance(robot, q) -> float:
+    """Return the smallest distance between the quill (tube and gripper) and the socket [m].
+
+    From the URDF collision cylinders with Pinocchio/coal (``computeDistances``); negative values
+    are penetration depths.
+    """
+    from scara.validation import as_joint_vector
+
+    q = as_joint_vector(q)
+    gm = _quill_socket_pairs(robot)
+    gd = pin.GeometryData(gm)
+    pin.computeDistances(robot.model, robot.data, gm, gd, q)
+    return float(min(r.min_distance for r in gd.distanceResults))
+
+
+def phi2_collision_limit(robot, phi1: float = 0.0, h3: float | None = None, tol: float = 1e-10) -> float:
+    """Return the largest ``|phi2|`` [rad] for which the quill clears the socket.
+
+    The quill is extended (``h3`` defaults to the upper stroke limit) and ``phi1 = 0`` (vertical
+    quill) unless given; the socket is a cylinder about the column axis, so ``phi0`` and ``phi4``
+    do not matter. Distances from the URDF collision geometry (:func:`quill_socket_distance`);
+    the limit is found by bisection on ``distance > 0`` to ``tol`` [rad] on each side of
+    ``phi2 = 0`` and the smaller magnitude is returned (the upper joint limit if no contact).
+    """
+    h3 = robot.upper[4] if h3 is None else float(h3)
+    gm = _quill_socket_pairs(robot)
+    gd = pin.GeometryData(gm)
+
+    def clear(phi2: float) -> bool:
+        q = np.array([0.0, phi1, phi2, 0.0, h3])
+        pin.computeDistances(robot.model, robot.data, gm, gd, q)
+        return min(r.min_distance for r in gd.distanceResults) > 0.0
+
+    if not clear(0.0):
+        raise ValueError(f"the quill touches the socket already at phi2 = 0 (phi1={phi1}, h3={h3})")
+    limits = []
+    for end in (robot.upper[2], robot.lower[2]):
+        if clear(end):
+            limits.append(abs(end))
+            continue
+        inside, outside = 0.0, end
+        while abs(outside - inside) > tol:
+            mid = 0.5 * (inside + outside)
+            inside, outside = (mid, outside) if clear(mid) else (inside, mid)
+        limits.append(abs(inside))
+    return float(min(limits))
+
+
+# ------------------------------------------------------------------------------ plots
+def plot_workspace(robot, samples: WorkspaceSamples, fig=None, bins: int = 300, lowest=None):
+    """Plot the TCP reach in the x0–z0, x0–y0 and y0–z0 planes (projections of the samples).
+
+    Shows the sample density, the floor (z = 0), the socket and the column, the phi0 limit rays
+    (x0–y0) and, if given, the lowest TCP point ``lowest = (z_min, q)``. Returns the figure.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Circle, Rectangle
+
+    p = robot.params
+    if fig is None:
+        fig = plt.figure(figsize=(15, 5))
+    axes = fig.subplots(1, 3)
+    planes = [(0, 2, "x0", "z0"), (0, 1, "x0", "y0"), (1, 2, "y0", "z0")]
+    col_r = p.column_diameters[0] / 2
+    for ax, (i, j, xi, xj) in zip(axes, planes):
+        ax.hist2d(samples.p[:, i], samples.p[:, j], bins=bins, norm=LogNorm(), cmap="viridis", rasterized=True)
+        if j == 2:
+            ax.axhline(0.0, color="k", lw=1.5, label="floor")
+            ax.add_patch(Rectangle((-p.Ds / 2, 0), p.Ds, p.Hs, color="grey", alpha=0.8, label="socket"))
+            ax.add_patch(Rectangle((-col_r, p.Hs), 2 * col_r, p.L0, color="tab:blue", alpha=0.5, label="column"))
+            if lowest is not None:
+                z_min, q_min = lowest
+                pt = tcp_positions_from_joints(q_min, p)[0]
+                ax.plot(pt[i], pt[j], "r*", ms=12, label=f"lowest TCP {z_min * 1e3:.1f} mm")
+        else:
+            ax.add_patch(Circle((0, 0), p.Ds / 2, color="grey", alpha=0.8, label="socket"))
+            for lim in (robot.lower[0], robot.upper[0]):
+                # phi0 = 0 points the arm along +x0 (home TCP at x0 = 0.9 m)
+                ax.plot([0, 1.2 * np.cos(lim)], [0, 1.2 * np.sin(lim)], "r--", lw=1)
+            ax.plot([], [], "r--", label=f"phi0 limits ±{np.degrees(robot.upper[0]):.0f}°")
+        ax.set_xlabel(f"{xi} [m]")
+        ax.set_ylabel(f"{xj} [m]")
+        ax.set_aspect("equal")
+        ax.set_title(f"TCP reach, {xi}–{xj} plane")
+        ax.legend(loc="lower left", fontsize=7)
+    fig.suptitle(f"Workspace from {len(samples.p):,} uniform joint samples within the limits")
+    fig.tight_layout()
+    return fig
