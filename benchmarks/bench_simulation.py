@@ -6,6 +6,8 @@ loop, saturation check and the TCP path):
 * computed torque with RK4 (controller evaluated at every stage; the accurate default) and with
   semi-implicit Euler (controller once per step, held: a 1 kHz digital controller);
 * PD + gravity compensation with both integrators;
+* the CPU-time column divides by this process's CPU time instead of the wall time (less sensitive
+  to other processes on a shared machine; the wall-time column is the real-time factor);
 * the floor set by Pinocchio alone: the same number of bare ``rnea`` + ``aba`` calls per step
   (1 of each for Euler, 4 of each for RK4) with no NumPy arithmetic, i.e. the best a Python
   loop around Pinocchio could do.
@@ -20,6 +22,7 @@ Run: ``python benchmarks/run_all.py --quick simulation``.
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -39,13 +42,14 @@ def _course(robot):
         return plan_ptp([0, 0, 0, 0, 0.7], goal), f"STAND-IN move home -> {goal} ({exc})"
 
 
-def _best(func, repeats: int) -> tuple[float, object]:
-    best, out = float("inf"), None
+def _best(func, repeats: int) -> tuple[float, float, object]:
+    """Return the best wall time, the best CPU time of this process [s] and the last result."""
+    best, best_cpu, out = float("inf"), float("inf"), None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = func()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+        best, best_cpu = min(best, time.perf_counter() - t0), min(best_cpu, time.process_time() - c0)
+    return best, best_cpu, out
 
 
 def _bare_pinocchio(robot, n_steps: int, calls_per_step: int) -> float:
@@ -67,24 +71,27 @@ def main(quick: bool = False) -> None:
     print(f"{label}: duration {trajectory.duration:.4f} s, dt = {dt * 1e3:g} ms ({n_steps} steps)")
     header = (
         f"{'controller':<16} {'integrator':<20} {'wall [ms]':>10} {'µs/step':>9} {'× real time':>12} "
-        f"{'max |e| [rad|m]':>16}"
+        f"{'(CPU time)':>11} {'max |e| [rad|m]':>16}"
     )
     print(header)
     print("-" * len(header))
     for controller in ("computed_torque", "pd_gravity"):
         for integrator in ("rk4", "semi_implicit_euler"):
-            wall, result = _best(
+            wall, cpu, result = _best(
                 lambda c=controller, i=integrator: simulate(robot, trajectory, c, integrator=i), repeats
             )
             error = np.abs(result.tracking_error).max()
             print(
                 f"{controller:<16} {integrator:<20} {wall * 1e3:>10.1f} {wall / n_steps * 1e6:>9.1f} "
-                f"{trajectory.duration / wall:>12.0f} {error:>16.2e}"
+                f"{trajectory.duration / wall:>12.0f} {trajectory.duration / cpu:>11.0f} {error:>16.2e}"
             )
     for integrator, calls in (("rk4", 4), ("semi_implicit_euler", 1)):
-        wall, _ = _best(lambda c=calls: _bare_pinocchio(robot, n_steps, c), repeats)
+        wall, cpu, _ = _best(lambda c=calls: _bare_pinocchio(robot, n_steps, c), repeats)
         print(
             f"{'bare pinocchio':<16} {integrator:<20} {wall * 1e3:>10.1f} {wall / n_steps * 1e6:>9.1f} "
-            f"{trajectory.duration / wall:>12.0f} {'(floor)':>16}"
+            f"{trajectory.duration / wall:>12.0f} {trajectory.duration / cpu:>11.0f} {'(floor)':>16}"
         )
-    print("aim: >= 200x real time for computed torque at 1 kHz")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"aim: >= 200x real time for computed torque at 1 kHz; machine load average {load:.2f} on {os.cpu_count()} CPUs"
+    )
