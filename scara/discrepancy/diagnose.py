@@ -245,7 +245,7 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
     if effect.linear:
         Ys = [effect.regressor(ctx, r, joint) for r in fit_runs]
 
-        def solve(w):
+        def solve(w, refine):
             A = np.concatenate(
                 [np.concatenate([Y[ch][r.mask, c, :] * w[(ch, c)] for (ch, c) in cols]) for Y, r in zip(Ys, fit_runs)]
             )
@@ -254,24 +254,26 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
             scale[scale == 0] = 1.0
             An = A / scale
             theta = np.linalg.lstsq(An, bw, rcond=None)[0] / scale
-            for _ in range(effect.refine_steps):
+            for _ in range(effect.refine_steps if refine else 0):
                 current, _ = effect.theta_to_parameters(ctx, joint, theta, np.zeros((len(names), len(names))))
                 preds = [effect.predict(ctx, r, joint, current) for r in fit_runs]
                 theta = (
                     theta + np.linalg.lstsq(An, bw - _stack_prediction(preds, cols, w, fit_runs), rcond=None)[0] / scale
                 )
+            if not refine:  # the linear term stands for the effect in the first weighting pass
+                return theta, A, An, bw, [{ch: Y[ch] @ theta for ch in Y} for Y in Ys]
             current, _ = effect.theta_to_parameters(ctx, joint, theta, np.zeros((len(names), len(names))))
             preds = [effect.predict(ctx, r, joint, current) for r in fit_runs]
             return theta, A, An, bw, preds
 
-        theta, A, An, b, preds = solve(weights)
+        theta, A, An, b, preds = solve(weights, refine=len(cols) == 1)
         if not np.any(A):
             return None
         if len(cols) > 1:
             # second pass: weights from what the first fit leaves (≈ the noise of each column), feasible GLS
             after = _per_column_sse(fit_runs, cols, preds)
             weights = {k: 1.0 / max(np.sqrt(sse / n), 1e-15) for k, (sse, n) in after.items()}
-            theta, A, An, b, preds = solve(weights)
+            theta, A, An, b, preds = solve(weights, refine=True)
         N, sse0 = len(b), float(b @ b)
         sv = np.linalg.svd(An, compute_uv=False)
         cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
@@ -287,12 +289,13 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
             preds = [effect.predict(ctx, r, joint, dict(zip(names, x))) for r in fit_runs]
             return b - _stack_prediction(preds, cols, weights, fit_runs)
 
-        best = None
-        for guess in effect.initial_guesses(ctx, fit_runs, joint):
-            x0 = np.clip([guess[n] for n in names], lo + 1e-12, hi - 1e-12)
-            sol = least_squares(fun, x0, bounds=(lo, hi), x_scale=np.maximum(hi - lo, 1e-12) * 0.1, max_nfev=60)
-            if best is None or sol.cost < best.cost:
-                best = sol
+        # the cheapest start of a grid of guesses, then one bounded trust-region fit from it
+        starts = [
+            np.clip([g[n] for n in names], lo + 1e-12, hi - 1e-12) for g in effect.initial_guesses(ctx, fit_runs, joint)
+        ]
+        costs = [float(np.sum(fun(x0) ** 2)) for x0 in starts]
+        x0 = starts[int(np.argmin(costs))]
+        best = least_squares(fun, x0, bounds=(lo, hi), x_scale=np.maximum(hi - lo, 1e-12) * 0.1, max_nfev=40)
         parameters_vec, resid, J = best.x, best.fun, best.jac
         sv = np.linalg.svd(J / np.maximum(np.linalg.norm(J, axis=0), 1e-300), compute_uv=False)
         cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")

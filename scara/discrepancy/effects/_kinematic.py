@@ -46,3 +46,17 @@ def joints_moving_tcp(ctx, n_samples: int = 8, seed: int = 0) -> list[str]:
             norms = np.maximum(norms, np.linalg.norm(J, axis=0))
         ctx.cache[key] = [j for j, n in zip(ctx.joint_names, norms) if n > 1e-9]
     return ctx.cache[key]
+
+
+def tcp_second_derivative(ctx, data, j: int, h: float = 1e-4) -> np.ndarray:
+    """Return ``∂²p_tcp/∂q_j²`` along the run by central differences, shape (n, 3), cached on ``data``."""
+    key = f"tcp_H{j}"
+    if key not in data.cache:
+        up, down = data.q.copy(), data.q.copy()
+        up[:, j] += h
+        down[:, j] -= h
+        robot = ctx.robot
+        data.cache[key] = (
+            link_positions_fk(robot, up) - 2 * link_positions_fk(robot, data.q) + link_positions_fk(robot, down)
+        ) / h**2
+    return data.cache[key]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scara.discrepancy.effects._kinematic import joints_moving_tcp, tcp_jacobian_columns
+from scara.discrepancy.effects._kinematic import joints_moving_tcp, tcp_jacobian_columns, tcp_second_derivative
 from scara.discrepancy.effects.base import Effect
 
 
@@ -55,10 +55,19 @@ class Backlash(Effect):
         return {"width": (0.0, 0.005 if ctx.joint_kinds[j] == "prismatic" else float(np.radians(2.0)))}
 
     def predict(self, ctx, data, joint, parameters):
+        """TCP term of the play on the raw encoder signal, to second order in the lag, then filtered.
+
+        The measured TCP is zero-phase filtered, and a play operator does not commute with a filter,
+        so the term is filtered the same way (at the campaign's cut-off, on the decimated grid).
+        """
+        from scara.measurements import zero_phase_lowpass
+
         j = ctx.joint_index(joint)
         Jp = tcp_jacobian_columns(ctx, data)
-        dq = play_operator(data.q[:, j], parameters["width"]) - data.q[:, j]
-        return {"tcp": Jp[:, :, j] * dq[:, None]}
+        H = tcp_second_derivative(ctx, data, j)
+        dq = play_operator(data.q_raw[:, j], parameters["width"]) - data.q_raw[:, j]
+        term = Jp[:, :, j] * dq[:, None] + 0.5 * H * (dq**2)[:, None]
+        return {"tcp": zero_phase_lowpass(data.t, term, float(ctx.cache.get("cutoff_hz", 25.0)))}
 
     def initial_guesses(self, ctx, runs, joint):
         hi = self.bounds(ctx, joint)["width"][1]

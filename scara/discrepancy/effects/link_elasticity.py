@@ -67,7 +67,7 @@ class LinkElasticity(Effect):
 
     def initial_guesses(self, ctx, runs, joint):
         f_max = self.bounds(ctx, joint)["frequency"][1]
-        return [{"frequency": f, "damping": 0.05} for f in np.geomspace(1.5, f_max * 0.9, 7)]
+        return [{"frequency": f, "damping": 0.05} for f in np.geomspace(1.5, f_max * 0.9, 16)]
 
     def true_kinematics(self, motion, joint, parameters, joint_index):
         j = joint_index
