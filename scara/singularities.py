@@ -1,0 +1,262 @@
+"""Singularities of the 6×5 geometric Jacobian (task 7): symbolic conditions and a numeric search.
+
+A 6×5 Jacobian loses rank when all six of its 5×5 minors vanish (``det(JᵀJ)`` is the sum of
+their squares, Cauchy–Binet). :func:`jacobian_minors` derives them symbolically from the DH
+frames (sympy, sines and cosines as polynomial variables reduced modulo ``s² + c² = 1``) and
+:func:`singularity_conditions` solves for their common zeros: ``sin phi1 = 0`` and
+``sin phi2 = 0``, i.e. within the limits **phi1 = 0 and phi2 = 0** (vertical quill, elbow
+stretched) for any phi0, phi4, h3 — the classic SCARA elbow singularity.
+
+The course instead appends a unit column ``e_k`` and sets ``det[J | e_k] = 0``. That determinant
+is (up to sign) one single minor, so it vanishes where J loses rank *or* where ``e_k`` lies in
+the column space of J: with ``e_6`` (rotation about z0) it gives ``phi1 = 0`` **or**
+``phi2 = 0``, a far larger set than the true one (:func:`augmented_determinants`).
+
+:func:`find_singular_configurations` searches the whole joint range numerically (grid plus
+bounded optimisation of the smallest singular value of Pinocchio's Jacobian) and returns the
+configurations where ``σ_min < tol``, in SI units (J mixes m and rad; ``tol`` is in those units).
+
+Examples
+--------
+>>> conditions = singularity_conditions()
+>>> conditions
+[{'phi1': 0.0, 'phi2': 0.0}]
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+#: Default rank tolerance on the smallest singular value of J (SI: m per rad / m per m / 1).
+SINGULAR_TOL = 1e-6
+
+
+# ------------------------------------------------------------------------------ symbolic
+@functools.lru_cache(maxsize=2)
+def _symbolic_jacobian_polynomial():
+    """Return ``(J, symbols)``: J at phi0 = 0 with sin/cos of phi1, phi2, phi4 as plain symbols."""
+    import sympy as sp
+
+    from scara.dh import symbolic_dh_transforms, symbolic_joint_symbols
+
+    phi0, phi1, phi2, phi4, h3 = symbolic_joint_symbols()
+    s1, c1, s2, c2, s4, c4 = sp.symbols("s1 c1 s2 c2 s4 c4", real=True)
+    trig = {sp.sin(phi1): s1, sp.cos(phi1): c1, sp.sin(phi2): s2, sp.cos(phi2): c2, sp.sin(phi4): s4, sp.cos(phi4): c4}
+    frames = [sp.eye(4)]
+    for A in symbolic_dh_transforms():
+        frames.append(frames[-1] * A)
+    frames = [sp.expand_trig(T.subs(phi0, 0)).subs(trig) for T in frames]
+    p = frames[7][:3, 3]
+    cols = []
+    # joint -> (frame whose z axis it acts about, kind): rows 2, 3, 5, 7 (phi4 and h3) of the DH table
+    for frame, kind in ((1, "r"), (2, "r"), (4, "r"), (6, "r"), (6, "p")):
+        z, o = frames[frame][:3, 2], frames[frame][:3, 3]
+        if kind == "r":
+            cols.append(sp.Matrix.vstack(z.cross(p - o), z))
+        else:  # h3 enters row 7 as D = -(h3 - L3): translation along -z6
+            cols.append(sp.Matrix.vstack(-z, sp.zeros(3, 1)))
+    J = sp.Matrix.hstack(*cols).applyfunc(sp.expand)
+    return J, (s1, c1, s2, c2, s4, c4)
+
+
+def _reduce(expr, symbols):
+    import sympy as sp
+
+    s1, c1, s2, c2, s4, c4 = symbols
+    ideal = [s1**2 + c1**2 - 1, s2**2 + c2**2 - 1, s4**2 + c4**2 - 1]
+    _, r = sp.reduced(sp.expand(expr), ideal, c1, c2, c4, s1, s2, s4)  # cos² -> 1 - sin²
+    return sp.factor(r)
+
+
+def _to_trig(expr, symbols):
+    import sympy as sp
+
+    from scara.dh import symbolic_joint_symbols
+
+    _, phi1, phi2, phi4, _ = symbolic_joint_symbols()
+    s1, c1, s2, c2, s4, c4 = symbols
+    back = {s1: sp.sin(phi1), c1: sp.cos(phi1), s2: sp.sin(phi2), c2: sp.cos(phi2), s4: sp.sin(phi4), c4: sp.cos(phi4)}
+    return expr.subs(back)
+
+
+def symbolic_jacobian():
+    """Return the 6×5 geometric Jacobian at phi0 = 0 as a sympy matrix (lengths symbolic).
+
+    Built from the symbolic DH frames like :func:`scara.jacobian.jacobian_from_dh_frames`.
+    For any phi0, ``J(q) = diag(Rz(phi0), Rz(phi0)) · J(q with phi0 = 0)`` (a rotation of the
+    rows, so the rank and singular values do not depend on phi0); J does not depend on phi4.
+    """
+    J, syms = _symbolic_jacobian_polynomial()
+    return J.applyfunc(lambda e: _to_trig(e, syms))
+
+
+@functools.lru_cache(maxsize=1)
+def _polynomial_minors() -> tuple:
+    J, syms = _symbolic_jacobian_polynomial()
+    out = []
+    for k in range(6):
+        rows = [i for i in range(6) if i != k]
+        out.append(_reduce(J.extract(rows, list(range(5))).det(method="berkowitz"), syms))
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=1)
+def jacobian_minors() -> tuple:
+    """Return the six 5×5 minors of J (row k deleted, k = 0..5), factored sympy expressions.
+
+    Rows are ``[vx, vy, vz, ωx, ωy, ωz]`` at phi0 = 0. ``det(JᵀJ) = Σ minors²``.
+    """
+    syms = _symbolic_jacobian_polynomial()[1]
+    return tuple(_to_trig(m, syms) for m in _polynomial_minors())
+
+
+@functools.lru_cache(maxsize=1)
+def _solutions():
+    import sympy as sp
+
+    syms = _symbolic_jacobian_polynomial()[1]
+    s1, c1, s2, c2, _, _ = syms
+    polys = _polynomial_minors()
+    return sp.solve([*polys, s1**2 + c1**2 - 1, s2**2 + c2**2 - 1], [s1, c1, s2, c2], dict=True), syms
+
+
+def singularity_conditions(lower=None, upper=None) -> list[dict[str, float]]:
+    """Return the common zeros of all six minors as joint values within the limits.
+
+    Solves ``minors = 0`` with ``s² + c² = 1`` for (sin, cos) of phi1 and phi2 symbolically
+    (lengths and h3 stay symbols, so the result holds for every stroke and every robot of this
+    structure) and maps each solution to angles in ``[lower, upper]`` (default: course limits).
+    Each entry is ``{"phi1": value, "phi2": value}`` [rad]; phi0, phi4 and h3 are free.
+    """
+    from scara.description import ScaraParameters
+
+    p = ScaraParameters()
+    lo = np.array(p.lower if lower is None else lower, dtype=float)
+    up = np.array(p.upper if upper is None else upper, dtype=float)
+    sols, (s1, c1, s2, c2, _, _) = _solutions()
+    out = []
+    for sol in sols:
+        entry = {}
+        for name, j, s, c in (("phi1", 1, s1, c1), ("phi2", 2, s2, c2)):
+            angle = math.atan2(float(sol[s]), float(sol[c]))
+            for k in (-1, 0, 1):
+                if lo[j] <= angle + 2 * math.pi * k <= up[j]:
+                    entry[name] = angle + 2 * math.pi * k
+        if len(entry) == 2 and entry not in out:
+            out.append(entry)
+    return out
+
+
+@functools.lru_cache(maxsize=1)
+def augmented_determinants() -> tuple:
+    """Return the course's ``det[J | e_k]`` for k = 0..5 as factored sympy expressions (any phi0).
+
+    Expanding along the appended column, ``det[J | e_k] = (−1)^(k+5) · minor_k`` of ``J(q)``;
+    ``J(q) = diag(Rz, Rz)·J(phi0 = 0)`` mixes rows x and y, so for k in {0, 1, 3, 4} the result
+    depends on phi0 and for k in {2, 5} (z rows) it does not.
+    """
+    import sympy as sp
+
+    from scara.dh import symbolic_joint_symbols
+
+    phi0 = symbolic_joint_symbols()[0]
+    syms = _symbolic_jacobian_polynomial()[1]
+    s0, c0 = sp.symbols("s0 c0", real=True)
+    R6 = sp.diag(*([sp.Matrix([[c0, -s0, 0], [s0, c0, 0], [0, 0, 1]])] * 2))
+    minors = _polynomial_minors()
+    out = []
+    for k in range(6):
+        e_in_0 = R6.T[:, k]  # det[R6 J0 | e_k] = det(R6) det[J0 | R6ᵀ e_k], det(R6) = 1
+        det = sp.expand(sum(((-1) ** (i + 5)) * e_in_0[i] * minors[i] for i in range(6)))
+        _, det = sp.reduced(det, [s0**2 + c0**2 - 1], c0, s0)
+        out.append(sp.factor(_to_trig(_reduce(det, syms), syms).subs({s0: sp.sin(phi0), c0: sp.cos(phi0)})))
+    return tuple(out)
+
+
+# ------------------------------------------------------------------------------ numeric
+def smallest_singular_values(robot, qs) -> np.ndarray:
+    """Return ``σ_min`` of Pinocchio's 6×5 Jacobian for each joint vector, shape (m,) [SI]."""
+    from scara.validation import as_joint_batch
+
+    qs, _ = as_joint_batch(qs)
+    J = np.stack([robot.jacobian(q) for q in qs])
+    return np.linalg.svd(J, compute_uv=False)[:, -1]
+
+
+def augmented_determinant_values(robot, qs, column: int = 5) -> np.ndarray:
+    """Return the course's ``det[J | e_column]`` with Pinocchio's J for each joint vector, shape (m,)."""
+    from scara.validation import as_joint_batch
+
+    if column not in range(6):
+        raise ValueError(f"column must be an integer in 0..5 (rows vx, vy, vz, wx, wy, wz), got {column!r}")
+    qs, _ = as_joint_batch(qs)
+    e = np.zeros((6, 1))
+    e[column] = 1.0
+    return np.array([np.linalg.det(np.hstack([robot.jacobian(q), e])) for q in qs])
+
+
+def sigma_min_map(robot, phi1, phi2, h3: float | None = None, phi0: float = 0.0, phi4: float = 0.0) -> np.ndarray:
+    """Return ``σ_min`` on the grid ``phi1 × phi2`` (1-D arrays [rad]), shape (len(phi1), len(phi2))."""
+    phi1, phi2 = np.asarray(phi1, dtype=float), np.asarray(phi2, dtype=float)
+    h3 = robot.upper[4] if h3 is None else float(h3)
+    P1, P2 = np.meshgrid(phi1, phi2, indexing="ij")
+    qs = np.column_stack([np.full(P1.size, phi0), P1.ravel(), P2.ravel(), np.full(P1.size, phi4), np.full(P1.size, h3)])
+    return smallest_singular_values(robot, qs).reshape(P1.shape)
+
+
+def find_singular_configurations(
+    robot, tol: float = SINGULAR_TOL, grid: tuple[int, int, int] = (10, 34, 3), seed: int = 0
+) -> np.ndarray:
+    """Search the whole joint range for configurations where J loses rank, shape (k, 5).
+
+    A grid over (phi1, phi2, h3) (the default grid avoids phi2 = 0) — phi0 and phi4 drawn at
+    random, since they do not change the singular values (see :func:`symbolic_jacobian`) —
+    gives start points at the grid's local minima of ``σ_min``; each is refined by L-BFGS-B
+    over all five joints within the limits (objective ``σ_min²``). Configurations with
+    ``σ_min < tol`` [SI] are returned, duplicates (to 1e-6) removed.
+
+    Examples
+    --------
+    >>> from scara import load_robot
+    >>> q = find_singular_configurations(load_robot())
+    >>> bool(np.all(np.abs(q[:, 1:3]) < 1e-6)), len(q) > 0
+    (True, True)
+    """
+    from scipy.optimize import minimize
+
+    tol = float(tol)
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be finite and > 0, got {tol!r}")
+    rng = np.random.default_rng(seed)
+    lo, up = robot.lower, robot.upper
+    g1, g2, g3 = (np.linspace(lo[j], up[j], n) for j, n in zip((1, 2, 4), grid))
+    found = []
+    for h3 in g3:
+        phi0, phi4 = rng.uniform(lo[0], up[0]), rng.uniform(lo[3], up[3])
+        s = sigma_min_map(robot, g1, g2, h3=h3, phi0=phi0, phi4=phi4)
+        padded = np.pad(s, 1, constant_values=np.inf)
+        neighbours = np.min(
+            [
+                padded[1 + di : 1 + di + s.shape[0], 1 + dj : 1 + dj + s.shape[1]]
+                for di in (-1, 0, 1)
+                for dj in (-1, 0, 1)
+                if di or dj
+            ],
+            axis=0,
+        )
+        for i, j in zip(*np.nonzero(s <= neighbours)):
+            q0 = np.array([phi0, g1[i], g2[j], phi4, h3])
+            res = minimize(
+                lambda q: np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1] ** 2,
+                q0,
+                method="L-BFGS-B",
+                bounds=list(zip(lo, up)),
+                options={"ftol": 1e-30, "gtol": 1e-14, "maxiter": 500},
+            )
+            q = np.clip(res.x, lo, up)
+            if smallest_singular_values(robot, q)[0] < tol and not any(np.abs(q - f).max() < 1e-6 for f in found):
+                found.append(q)
+    return np.array(found).reshape(-1, 5)
