@@ -26,6 +26,11 @@ import numpy as np
 from scara.measurements import FORMAT_VERSION, write_run
 
 PANDA_JOINTS = tuple(f"panda_joint{k}" for k in range(1, 8))
+#: Derivative filter cut-off for the Panda log [Hz]. The commanded motion has 5 harmonics of 0.075 Hz
+#: (all below 0.4 Hz), while the logger-side time stamps jitter (0.8–1.6 ms steps around 1 ms), which
+#: turns into wide-band noise in q̈; 10 Hz keeps the motion and removes most of that noise. At the
+#: default 25 Hz the same effects come first but joints 1–3 keep about 1.3 N·m of noise (see notebook 09).
+PANDA_CUTOFF_HZ = 10.0
 
 
 def panda_data_dir() -> Path:
@@ -149,6 +154,16 @@ def panda_campaign(out_dir, segments: int = 4, t_start: float = 0.5, t_end: floa
         "Converted from the Franka Emika Panda data (GPL-3.0), see " + str(source) + "/README.md\n"
     )
     return out
+
+
+def diagnose_panda(campaign_dir, max_effects: int = 8, cutoff_hz: float = PANDA_CUTOFF_HZ, progress: bool = False):
+    """Diagnose a Panda campaign written by :func:`panda_campaign` with the Panda URDF; return the Diagnosis."""
+    from scara.discrepancy.diagnose import diagnose
+    from scara.measurements import load_campaign
+
+    robot = panda_robot()
+    campaign = load_campaign(campaign_dir, joint_names=robot.joint_names, cutoff_hz=cutoff_hz)
+    return diagnose(campaign, robot=robot, max_effects=max_effects, progress=progress)
 
 
 def panda_summary(diag) -> dict:

@@ -1,0 +1,73 @@
+"""Real data: the Franka Emika Panda log (../shared/data/panda, GPL-3.0) as a campaign, diagnosed.
+
+The data are read in place (never copied into the repository); the tests skip with a clear message
+when they are absent.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from scara.discrepancy.panda import PANDA_JOINTS, diagnose_panda, panda_campaign, panda_data_dir, panda_urdf_path
+from scara.measurements import load_campaign
+
+DATA = panda_data_dir()
+pytestmark = pytest.mark.skipif(
+    not (DATA / "panda_traj1.csv").is_file() or not panda_urdf_path().is_file(),
+    reason=f"Panda data not found at {DATA} (set SCARA_PANDA_DATA) or example-robot-data's panda.urdf missing",
+)
+
+
+@pytest.fixture(scope="module")
+def campaign_dir(tmp_path_factory):
+    return panda_campaign(tmp_path_factory.mktemp("panda") / "campaign", segments=4)
+
+
+def test_panda_campaign_matches_raw_log(campaign_dir):
+    campaign = load_campaign(campaign_dir, joint_names=PANDA_JOINTS)
+    assert [r.name for r in campaign.runs] == [f"segment_{k}" for k in range(4)]
+    raw = DATA / "raw" / "Trajectory_1" / "rbt_log"
+    t_raw = np.loadtxt(raw / "exciting_traj_time.txt")
+    q_raw = np.loadtxt(raw / "exciting_traj_positions.txt").reshape(-1, 7)  # sample-major (README)
+    tau_raw = np.loadtxt(raw / "exciting_traj_torques.txt").reshape(-1, 7)
+    for run in campaign.runs:
+        idx = np.searchsorted(t_raw, run.t)
+        np.testing.assert_allclose(t_raw[idx], run.t, atol=1e-12)
+        np.testing.assert_allclose(q_raw[idx], run.q, atol=1e-12)
+        np.testing.assert_allclose(tau_raw[idx], run.tau, atol=1e-12)
+    ends = [(r.t[0], r.t[-1]) for r in campaign.runs]
+    assert all(a[1] < b[0] for a, b in zip(ends, ends[1:]))  # whole, disjoint segments in time order
+    fit, held = campaign.split()
+    assert [r.name for r in held.runs] == ["segment_3"]
+    rows = sum(r.n_samples for r in campaign.runs)
+    dq_raw = np.loadtxt(raw / "exciting_traj_velocity.txt").reshape(-1, 7)
+    signals = np.column_stack([q_raw, dq_raw, tau_raw])
+    unique = np.r_[True, np.any(signals[1:] != signals[:-1], axis=1)]
+    assert int(np.sum(~unique)) == 1131  # the README's count of repeated logger rows
+    window = (t_raw >= 0.5) & (t_raw < 20.5)
+    assert rows == int(np.sum(unique & window))  # repeated rows dropped, nothing else
+
+
+def test_panda_commanded_positions_follow_measured(campaign_dir):
+    campaign = load_campaign(campaign_dir, joint_names=PANDA_JOINTS)
+    err = np.vstack([r.q_cmd - r.q for r in campaign.runs])
+    assert np.abs(err).max() < 0.1  # integrated gen_dq tracks the robot to within 0.1 rad over 20 s
+
+
+def test_panda_campaign_refuses_data_folder():
+    with pytest.raises(ValueError, match="inside the data folder"):
+        panda_campaign(DATA / "out")
+
+
+@pytest.mark.slow
+def test_panda_diagnosis_shrinks_heldout_gap(campaign_dir):
+    diag = diagnose_panda(campaign_dir)
+    assert diag.effects, "the URDF model should miss something on the real robot"
+    for e in diag.effects:
+        assert e.heldout_reduction >= 0.10 and e.delta_bic > 10 and not e.violations
+    for j in PANDA_JOINTS:
+        assert diag.rms_after[f"tau_{j}"] <= diag.rms_before[f"tau_{j}"] * 1.01, j
+    total_before = np.sqrt(np.mean([diag.rms_before[f"tau_{j}"] ** 2 for j in PANDA_JOINTS]))
+    total_after = np.sqrt(np.mean([diag.rms_after[f"tau_{j}"] ** 2 for j in PANDA_JOINTS]))
+    assert total_after < 0.5 * total_before
