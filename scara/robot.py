@@ -238,7 +238,13 @@ class Robot:
 
     # ----------------------------------------------------------------- course tasks (delegated)
     def ik(self, T, tol: float = 1e-9) -> list[np.ndarray]:
-        """Return every closed-form IK solution for TCP pose ``T`` within the limits (see scara.ik)."""
+        """Return every closed-form IK solution for TCP pose ``T`` (4, 4) within the limits.
+
+        Each solution (shape (5,), angles wrapped into the ranges) reproduces ``T`` to ``tol``
+        (checked by FK). The 5-joint arm reaches tool z axes with ``a_z >= 0`` only, and with a
+        tilted axis only a 5-D set of positions; other poses raise ``scara.UnreachableError``
+        saying why. See :func:`scara.ik.inverse_kinematics`.
+        """
         from scara.ik import inverse_kinematics
 
         return inverse_kinematics(self, T, tol=tol)
