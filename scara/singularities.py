@@ -260,3 +260,61 @@ def find_singular_configurations(
             if smallest_singular_values(robot, q)[0] < tol and not any(np.abs(q - f).max() < 1e-6 for f in found):
                 found.append(q)
     return np.array(found).reshape(-1, 5)
+
+
+def augmented_determinant_factors(column: int = 5) -> list[str]:
+    """Return the non-constant factors of the course's ``det[J | e_column]`` as strings.
+
+    The determinant vanishes where any factor does: compare with
+    :func:`singularity_conditions` (true rank loss needs *all* minors to vanish).
+
+    Examples
+    --------
+    >>> augmented_determinant_factors(5)[:2]
+    ['sin(phi1)', 'sin(phi2)']
+    """
+    import sympy as sp
+
+    if column not in range(6):
+        raise ValueError(f"column must be an integer in 0..5 (rows vx, vy, vz, wx, wy, wz), got {column!r}")
+    _, factors = sp.factor_list(augmented_determinants()[column])
+    out = [str(f if m == 1 else f**m) for f, m in factors if f.free_symbols - set(_length_symbols())]
+    return sorted(out, key=lambda s: (len(s), s))
+
+
+def _length_symbols():
+    from scara.dh import symbolic_length_symbols
+
+    return symbolic_length_symbols().values()
+
+
+def compare_augmented_with_rank(robot, phi1, phi2, column: int = 5, tol: float = SINGULAR_TOL, **fixed) -> dict:
+    """Count grid points flagged singular by the course's method and by the rank test.
+
+    ``phi1``, ``phi2`` : 1-D grids [rad]; ``fixed`` may set ``h3``, ``phi0``, ``phi4``. Returns a
+    dict with ``n_points``, ``augmented`` (``|det[J | e_column]| < tol``), ``rank``
+    (``σ_min < tol``), ``both``, ``augmented_only`` (spurious) and ``rank_only`` (missed).
+    """
+    phi1, phi2 = np.asarray(phi1, dtype=float), np.asarray(phi2, dtype=float)
+    sigma = sigma_min_map(robot, phi1, phi2, **fixed)
+    P1, P2 = np.meshgrid(phi1, phi2, indexing="ij")
+    h3 = fixed.get("h3", robot.upper[4])
+    qs = np.column_stack(
+        [
+            np.full(P1.size, fixed.get("phi0", 0.0)),
+            P1.ravel(),
+            P2.ravel(),
+            np.full(P1.size, fixed.get("phi4", 0.0)),
+            np.full(P1.size, h3),
+        ]
+    )
+    det = np.abs(augmented_determinant_values(robot, qs, column)).reshape(P1.shape)
+    aug, rank = det < tol, sigma < tol
+    return {
+        "n_points": int(P1.size),
+        "augmented": int(aug.sum()),
+        "rank": int(rank.sum()),
+        "both": int((aug & rank).sum()),
+        "augmented_only": int((aug & ~rank).sum()),
+        "rank_only": int((rank & ~aug).sum()),
+    }

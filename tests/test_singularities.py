@@ -109,3 +109,17 @@ def test_singularity_functions_reject_bad_arguments():
         find_singular_configurations(ROBOT, tol=0.0)
     with pytest.raises(ValueError, match="column"):
         augmented_determinant_values(ROBOT, [0, 0, 0, 0, 0.8], column=6)
+
+
+def test_augmented_determinant_factors_and_grid_comparison():
+    from scara.singularities import augmented_determinant_factors, compare_augmented_with_rank
+
+    assert augmented_determinant_factors(5)[:2] == ["sin(phi1)", "sin(phi2)"]
+    phi1 = np.linspace(0.0, np.pi / 2, 7)
+    phi2 = np.linspace(-np.radians(170), np.radians(170), 35)  # contains phi2 = 0
+    counts = compare_augmented_with_rank(ROBOT, phi1, phi2, column=5)
+    # rank test: only (0, 0); course's method: the whole phi1 = 0 row and phi2 = 0 column
+    assert counts["rank"] == counts["both"] == 1 and counts["rank_only"] == 0
+    assert counts["augmented"] == len(phi2) + len(phi1) - 1
+    for column in range(6):  # the augmented determinant never misses a true singularity
+        assert compare_augmented_with_rank(ROBOT, phi1, phi2, column=column, phi0=0.3)["rank_only"] == 0
