@@ -126,6 +126,8 @@ def linearized_eigenvalues(M, K, Q=None, zero_tol: float = 1e-9) -> np.ndarray:
     array([0.+0.j, 0.+0.j, 0.+2.j, 0.-2.j])
     """
     M, K = _square(M, "M"), _square(K, "K")
+    if M.shape != K.shape:
+        raise ValueError(f"M and K must have the same shape, got {M.shape} and {K.shape}")
     if Q is not None:
         linearized_state_space(M, K, Q)  # shape check of Q
     if np.any(np.linalg.eigvalsh(0.5 * (M + M.T)) <= 0):
