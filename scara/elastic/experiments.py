@@ -25,7 +25,7 @@ def root_curvature(arm: OneLinkArm, q) -> np.ndarray:
 
 
 def structural_damping(arm: OneLinkArm, damping_ratio: float) -> np.ndarray:
-    """Return ``D = diag(0, 2 zeta omega_j m_j)`` [N m s, N s/m] with ``m_j`` the diagonal of ``M(0)``'s elastic block."""
+    """Return ``D = diag(0, 2 zeta omega_j m_j)`` [N s/m] with ``m_j`` the diagonal of ``M(0)``, elastic block."""
     M = arm.mass_matrix(np.zeros(arm.n))
     d = np.zeros(arm.n)
     d[1:] = 2 * damping_ratio * arm.shapes.omega * np.diag(M)[1:]
