@@ -82,7 +82,7 @@ def campaigns(tmp_path_factory):
 @pytest.mark.parametrize("effect", effect_names())
 def test_diagnose_names_hidden_effect(campaigns, effect):
     folder, truth = campaigns[effect]
-    check_diagnosis(truth, diagnose(folder, progress=False))
+    check_diagnosis(truth, diagnose(folder, progress=False, simulate_tracking=False))
 
 
 def test_diagnose_names_nothing_without_hidden_effect(campaigns):
@@ -125,7 +125,8 @@ def test_write_report_schema_and_refusals(campaigns, tmp_path):
     assert set(data) >= {"effects", "rms_before", "rms_after", "heldout_runs"}
     assert data["effects"][0]["name"] == "viscous_friction" and data["effects"][0]["joint"] == "phi2"
     assert set(data["effects"][0]) == {"name", "joint", "parameters", "uncertainty"}
-    assert set(data["rms_before"]) == {"tau_phi0", "tau_phi1", "tau_phi2", "tau_phi4", "tau_h3", "tcp"}
+    joints = ("phi0", "phi1", "phi2", "phi4", "h3")
+    assert set(data["rms_before"]) == {f"tau_{j}" for j in joints} | {f"track_{j}" for j in joints} | {"tcp"}
     assert data["heldout_runs"] == ["run_002"]
     text = report.read_text()
     assert "viscous_friction on `phi2`" in text and "figures/overlay.png" in text
@@ -150,6 +151,48 @@ def test_cli_diagnose_refuses_campaign_folder(campaigns, tmp_path, capsys):
     assert sorted(p.name for p in folder.iterdir()) == sorted(
         f"run_00{k}.{e}" for k in range(3) for e in ("csv", "json")
     )
+
+
+def test_tracking_channel_shrinks_with_payload(campaigns):
+    folder, truth = campaigns["payload"]
+    diag = diagnose(folder, progress=False)
+    # forward simulation of the held-out commands: the nominal plant tracks differently from the machine,
+    # the augmented plant (nominal + the fitted payload) reproduces the measured encoder readings
+    worst = max((c for c in diag.channels if c.startswith("track_")), key=lambda c: diag.rms_before[c])
+    assert diag.rms_before[worst] > 10 * diag.rms_after[worst], (worst, diag.rms_before[worst], diag.rms_after[worst])
+
+
+def test_cli_make_campaign_writes_truth_outside(tmp_path, capsys):
+    from scara.cli import main
+
+    code = main(
+        [
+            "make-campaign",
+            str(tmp_path / "c"),
+            "--effect",
+            "viscous_friction",
+            "--joint",
+            "phi1",
+            "--param",
+            "F_v=5",
+            "--runs",
+            "2",
+            "--duration",
+            "1",
+            "--dt",
+            "0.002",
+        ]
+    )
+    assert code == 0
+    truth = json.loads((tmp_path / "c.truth.json").read_text())
+    assert truth["effect"] == "viscous_friction" and truth["parameters"] == {"F_v": 5.0}
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [
+        "run_000.csv",
+        "run_000.json",
+        "run_001.csv",
+        "run_001.json",
+    ]
+    assert "truth" not in (tmp_path / "c" / "run_000.json").read_text()
 
 
 def test_generate_campaign_rejects_bad_arguments(tmp_path):
@@ -294,7 +337,7 @@ def test_diagnose_sweep(tmp_path, effect, joint, parameters, seed):
     truth = generate_campaign(
         tmp_path / "c", effect=effect, joint=joint, parameters=parameters, seed=seed, runs=4, duration=5.0, dt=2e-3
     )
-    check_diagnosis(truth, diagnose(tmp_path / "c", progress=False))
+    check_diagnosis(truth, diagnose(tmp_path / "c", progress=False, simulate_tracking=False))
 
 
 @pytest.mark.slow

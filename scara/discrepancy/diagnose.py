@@ -415,6 +415,7 @@ def diagnose(
     thresholds: Thresholds | None = None,
     effects=None,
     progress: bool = True,
+    simulate_tracking: bool = True,
 ) -> Diagnosis:
     """Find the missing effect(s) of the nominal model in a measurement campaign.
 
@@ -434,6 +435,9 @@ def diagnose(
         Restrict the candidates to these effect names (default: the whole registry).
     progress : bool
         Show a tqdm progress bar.
+    simulate_tracking : bool
+        Also simulate the held-out commands with the nominal and the augmented plant under the
+        sidecar's controller (channels ``track_<joint>``, see :mod:`scara.discrepancy.tracking`).
     """
     from tqdm.auto import tqdm
 
@@ -515,6 +519,14 @@ def diagnose(
     bar.close()
     rms_after = channel_rms(held_runs, joint_names)
     rms_fit_after = channel_rms(fit_runs, joint_names)
+    if simulate_tracking:
+        from scara.discrepancy.tracking import tracking_rms
+
+        accepted_terms = [(e.name, e.joint, e.parameters) for e in accepted]
+        before = tracking_rms(robot, held_c.runs, (), cutoff)
+        if before:
+            rms_before.update(before)
+            rms_after.update(tracking_rms(robot, held_c.runs, accepted_terms, cutoff))
     whiteness = {}
     for j, name in enumerate(joint_names):
         whiteness[f"tau_{name}"] = float(np.mean([_lag1(r.residual["tau"][r.mask, j]) for r in held_runs]))

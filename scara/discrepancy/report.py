@@ -20,9 +20,11 @@ def _fmt(x: float) -> str:
 def _channel_unit(channel: str, ctx) -> str:
     if channel == "tcp":
         return "m"
-    joint = channel[len("tau_") :]
-    j = ctx.joint_names.index(joint)
-    return "N" if ctx.joint_kinds[j] == "prismatic" else "N·m"
+    kind, joint = channel.split("_", 1)
+    prismatic = ctx.joint_kinds[ctx.joint_names.index(joint)] == "prismatic"
+    if kind == "track":
+        return "m" if prismatic else "rad"
+    return "N" if prismatic else "N·m"
 
 
 def _table(header, rows) -> str:
@@ -38,12 +40,14 @@ def _residual_matrix(rd, channel, ctx):
 
 
 def _worst_channels(diag, k=3):
-    ratios = {c: diag.rms_before[c] for c in diag.channels}
     # the channels the named effects changed most, else the largest relative residuals
-    changed = sorted(diag.channels, key=lambda c: diag.rms_after[c] / max(diag.rms_before[c], 1e-300))
+    changed = sorted(
+        (c for c in diag.channels if not c.startswith("track_")),
+        key=lambda c: diag.rms_after[c] / max(diag.rms_before[c], 1e-300),
+    )
     picked = [c for c in changed if diag.rms_after[c] < 0.9 * diag.rms_before[c]][:k]
     if not picked:
-        picked = sorted(ratios, key=lambda c: -ratios[c] / max(np.median(list(ratios.values())), 1e-300))[:k]
+        picked = [c for c in changed if c.startswith("tau_")][:k]
     return picked
 
 
@@ -190,12 +194,15 @@ def report_markdown(diag, figures: dict, campaign_path=None) -> str:
     for c in diag.channels:
         b, a = diag.rms_before[c], diag.rms_after[c]
         red = 100 * (1 - a / b) if b > 0 else 0.0
-        rows.append([c, _channel_unit(c, ctx), _fmt(b), _fmt(a), f"{red:.1f} %", f"{diag.whiteness[c]:.2f}"])
+        white = f"{diag.whiteness[c]:.2f}" if c in diag.whiteness else "—"
+        rows.append([c, _channel_unit(c, ctx), _fmt(b), _fmt(a), f"{red:.1f} %", white])
     lines += [
         _table(["channel", "unit", "RMS nominal", "RMS augmented", "reduction", "lag-1 autocorr. left"], rows),
         "",
         "The lag-1 autocorrelation of what is left (decimated samples) is a whiteness check: near 0 means "
-        "white, near 1 means structure the model still misses (or the filter's own correlation).",
+        "white, near 1 means structure the model still misses (or the filter's own correlation). Channels "
+        "`track_<joint>`: measured encoder minus a forward simulation of the commands under the sidecar's "
+        "controller, with the nominal plant and with the augmented plant.",
         "",
     ]
     for name, rel in figures.items():
