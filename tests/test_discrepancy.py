@@ -345,3 +345,27 @@ def test_diagnose_sweep(tmp_path, effect, joint, parameters, seed):
 def test_diagnose_sweep_no_effect(tmp_path, seed):
     generate_campaign(tmp_path / "c", seed=seed, runs=4, duration=5.0, dt=2e-3)
     assert diagnose(tmp_path / "c", progress=False).effects == []
+
+
+#: Hidden effects of 3× the torque-sensor noise (σ_τ = 0.2 N·m / N by default). On joints with a large inertia the
+#: filtered residual carries more noise than σ_τ (q̈ is differentiated twice from quantised encoders), so there the
+#: held-out gap shrinks by less than half; the name and the parameters are still right.
+NEAR_NOISE = [
+    ("coulomb_friction", "h3", {"F_c": 0.6}, 0.5),
+    ("viscous_friction", "phi4", {"F_v": 0.5}, 0.5),
+    ("coulomb_friction", "phi2", {"F_c": 0.6}, 0.4),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("effect", "joint", "parameters", "min_reduction"), NEAR_NOISE)
+def test_diagnose_near_noise_floor(tmp_path, effect, joint, parameters, min_reduction):
+    truth = generate_campaign(
+        tmp_path / "c", effect=effect, joint=joint, parameters=parameters, seed=1, runs=4, duration=5.0, dt=2e-3
+    )
+    diag = diagnose(tmp_path / "c", progress=False, simulate_tracking=False)
+    assert [(e.name, e.joint) for e in diag.effects] == [(effect, joint)]
+    for name, true in truth["parameters"].items():
+        assert abs(diag.effects[0].parameters[name] - true) <= 0.05 * abs(true)
+    ch = f"tau_{joint}"
+    assert diag.rms_after[ch] <= (1 - min_reduction) * diag.rms_before[ch]

@@ -6,8 +6,11 @@ bounds, and its model term: the *contribution* it adds to the nominal prediction
 ``measured ≈ nominal + contribution``. An effect that is linear in its parameters gives a
 regressor ``Y`` (``contribution = Y θ``) and is fitted by weighted linear least squares; an effect
 with hidden state (backlash, a flexible mode) gives ``predict`` only and is fitted by bounded
-nonlinear least squares (output error). ``true_plant`` is the generator's independent, full
-nonlinear version of the same physics (the workflow never calls it).
+nonlinear least squares (output error). ``true_dynamics`` is the effect's term for a forward
+simulation (a friction torque, a changed rigid-body model, a shifted reference): the generator uses
+it for the true plant, the workflow to re-run the augmented model on the commands (tracking
+channel). ``true_kinematics`` (link vs encoder, TCP model) is used by the generator only. Both are
+the full nonlinear physics, written independently of the fitted model terms.
 """
 
 from __future__ import annotations
