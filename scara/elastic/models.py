@@ -173,7 +173,7 @@ def time_scale_groups(eigenvalues, pairs_per_group: int = 1, zero_tol: float = 1
 
 def time_scale_table(groups: list[TimeScaleGroup]) -> tuple[list[str], list[list[str]]]:
     """Return ``(header, rows)`` of the grouping (for :func:`scara.demo.markdown_table`)."""
-    header = ["group", "eigenvalues [1/s]", "|λ| range [1/s]", "ratio to previous group"]
+    header = ["group", "eigenvalues [1/s]", "magnitudes [1/s]", "ratio to previous group"]
     rows, previous = [], None
     for g in groups:
         values = ", ".join(f"{v.imag:+.4f}j" if abs(v) > 0 else "0" for v in g.eigenvalues)
