@@ -99,15 +99,22 @@ def test_log_decrement_formula_on_exact_decay():
     np.testing.assert_allclose(est.xi, 2 * np.pi * zeta / np.sqrt(1 - zeta**2), rtol=2e-3)
 
 
-@pytest.mark.parametrize("friction,works", [(0.3, True), (0.005, False)])
-def test_limit_cycle_friction_works_for_large_fails_for_small(arm1, friction, works):
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "friction,coulomb,step,works", [(0.3, 0.002, 0.02, True), (0.005, 0.002, 0.0025, False), (0.005, 0.0, 0.0025, True)]
+)
+def test_limit_cycle_friction_works_for_large_fails_for_small(arm1, friction, coulomb, step, works):
+    """Small friction sits on top of the back-EMF damping (0.125 N m s), so it needs a fine gain step;
+    even then Coulomb friction (which delays the onset) makes the method fail."""
     onset = -(friction + MOTOR.back_emf_damping) / MOTOR.voltage_gain
-    gains = onset * np.arange(0.96, 2.0, 0.02)
-    est = limit_cycle_scan(lambda kd: limit_cycle_run(arm1, MOTOR, kd, viscous_friction=friction), gains, MOTOR)
+    gains = onset * np.arange(1 - 3.3 * step, 2.0, step)  # grid not aligned with the true onset
+    est = limit_cycle_scan(
+        lambda kd: limit_cycle_run(arm1, MOTOR, kd, viscous_friction=friction, coulomb_friction=coulomb), gains, MOTOR
+    )
     error = abs(est.friction - friction) / friction
     if works:
         assert error < 0.1
-    else:  # Coulomb friction and the elastic mode shift the onset by more than the friction itself
+    else:  # Coulomb friction delays the onset by more than the small viscous friction itself
         assert error > 0.5
     assert est.amplitude_ratios[-1] >= 1.0 > est.amplitude_ratios[0]
 

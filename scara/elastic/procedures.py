@@ -269,9 +269,10 @@ def viscous_friction_from_limit_cycle(
     recorded at times ``t`` (N,). The first gain whose oscillation does not decay
     (:func:`oscillation_growth` >= ``growth_threshold``) is the onset; there the controller's
     negative damping ``-K_d r K_m / R`` equals the joint's total viscous damping. ``friction``
-    subtracts the motor's back-EMF damping ``r^2 K_m K_b / R``. Coulomb friction and the link's
-    elasticity shift the onset, so the estimate fails when the viscous friction is small (see the
-    notebook); if no record oscillates, the estimates are None.
+    subtracts the motor's back-EMF damping ``r^2 K_m K_b / R``. Coulomb friction damps small
+    oscillations like an extra viscous term ``4 F_c / (pi a omega)`` and delays the onset, so the
+    estimate fails when the viscous friction is small (see notebook 08); if no record oscillates,
+    the estimates are None.
     """
     gains = _series(gains, "gains")
     t = _series(t, "t")
