@@ -40,15 +40,20 @@ Examples
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from scara.description import ScaraParameters
 from scara.validation import as_transform
 
 #: Slack [rad or m] with which a computed joint value may sit outside its limit (then clipped).
 LIMIT_SLACK = 1e-10
+#: Below this ``sin phi1`` the single-pose IK takes phi0 from the position (vertical tool axis).
+AXIS_TILT_SWITCH = 1e-6
+_TWO_SQRT2 = 2.0 * math.sqrt(2.0)
 BRANCH_NAMES = ("phi2>=0", "phi2<0")
 
 
@@ -255,6 +260,8 @@ def _solve(robot, Ts: np.ndarray, tol: float):
 
 
 def _check_tol(tol) -> float:
+    if type(tol) is float and 0.0 < tol <= 1e-3:
+        return tol
     tol = float(tol)
     if not (np.isfinite(tol) and 0.0 < tol <= 1e-3):
         raise ValueError(f"tol must be within (0, 1e-3] (pose error in m / rad), got {tol!r}")
@@ -408,27 +415,26 @@ def inverse_kinematics(robot, T, tol: float = 1e-9) -> list[np.ndarray]:
     """
     tol = _check_tol(tol)
     T = _as_pose_one(T)
-    lower, upper = robot.lower, robot.upper
-    lower_l, upper_l = lower.tolist(), upper.tolist()
+    g, lower, upper, full_turn = _scalar_context(robot)
+    target = T[:3].ravel().tolist()
     best: dict[int, tuple[float, np.ndarray]] = {}
-    for q in _candidates_one(T, _geometry(robot), lower):
-        if not all(lo - LIMIT_SLACK <= x <= up + LIMIT_SLACK for x, lo, up in zip(q, lower_l, upper_l)):
+    for q in _candidates_one(T, g, lower):
+        if not all(lo - LIMIT_SLACK <= x <= up + LIMIT_SLACK for x, lo, up in zip(q, lower, upper)):
             continue
-        q = np.array([min(max(x, lo), up) for x, lo, up in zip(q, lower_l, upper_l)])
-        err = _pose_error_one(robot.fk(q), T)  # independent check with Pinocchio
+        q = np.array([lo if x < lo else up if x > up else x for x, lo, up in zip(q, lower, upper)])
+        err = _pose_error_one(_pinocchio_tcp(robot, q), target)  # independent check with Pinocchio
         slot = int(q[2] < 0)
-        if err < tol and err < best.get(slot, (np.inf, None))[0]:
+        if err < tol and err < best.get(slot, (math.inf, None))[0]:
             best[slot] = (err, q)
     solutions = []
     for slot in sorted(best):
         q = best[slot][1]
         solutions.append(q)
-        full_turn = upper[3] - lower[3] >= 2 * np.pi - LIMIT_SLACK
         for end, other in ((lower[3], upper[3]), (upper[3], lower[3])):
             if full_turn and abs(q[3] - end) < LIMIT_SLACK:
                 q2 = q.copy()  # phi4 = -180° and +180° are the same pose: return both ends
                 q2[3] = other
-                if _pose_error_one(robot.fk(q2), T) < tol:
+                if _pose_error_one(_pinocchio_tcp(robot, q2), target) < tol:
                     solutions.append(q2)
     if not solutions:
         _, cand, inside, err = _solve(robot, T[None], tol)
@@ -443,23 +449,23 @@ def _as_pose_one(T) -> np.ndarray:
         ok = arr.shape == (4, 4)
     except (TypeError, ValueError):
         ok = False
-    if ok:  # fast path in plain Python, same test as scara.validation.as_transform
-        rows = arr.tolist()
-        flat = [x for row in rows for x in row]
-        R = [row[:3] for row in rows[:3]]
-        ok = all(math.isfinite(x) for x in flat) and max(abs(x - y) for x, y in zip(rows[3], (0, 0, 0, 1))) <= 1e-6
+    if ok:  # fast path, same test as scara.validation.as_transform
+        flat = arr.ravel().tolist()
+        ok = (
+            all(math.isfinite(x) for x in flat)
+            and max(abs(flat[12]), abs(flat[13]), abs(flat[14]), abs(flat[15] - 1)) <= 1e-6
+        )
         if ok:
-            cols = list(zip(*R))
+            a, b, c, _, d, e, f, _, g, h, i, _ = flat[:12]
+            det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+            cols = ((a, d, g), (b, e, h), (c, f, i))
             gram = max(
-                abs(sum(cols[i][k] * cols[j][k] for k in range(3)) - (i == j)) for i in range(3) for j in range(3)
+                abs(u[0] * v[0] + u[1] * v[1] + u[2] * v[2] - (1.0 if j == k else 0.0))
+                for j, u in enumerate(cols)
+                for k, v in enumerate(cols)
+                if k >= j
             )
-            c0, c1, c2 = cols
-            det = (
-                c0[0] * (c1[1] * c2[2] - c1[2] * c2[1])
-                - c1[0] * (c0[1] * c2[2] - c0[2] * c2[1])
-                + c2[0] * (c0[1] * c1[2] - c0[2] * c1[1])
-            )
-            ok = gram <= 1e-6 and det > 0
+            ok = det > 0 and gram <= 1e-6
     if ok:
         return arr
     try:
@@ -468,15 +474,40 @@ def _as_pose_one(T) -> np.ndarray:
         raise UnreachableError(f"malformed pose: {exc}") from exc
 
 
-def _pose_error_one(T_a: np.ndarray, T_b: np.ndarray) -> float:
-    a, b = T_a.tolist(), T_b.tolist()
-    dp = math.sqrt(sum((a[i][3] - b[i][3]) ** 2 for i in range(3)))
-    dR = math.sqrt(sum((a[i][j] - b[i][j]) ** 2 for i in range(3) for j in range(3)))
-    return max(dp, 2.0 * math.asin(min(dR / (2.0 * math.sqrt(2.0)), 1.0)))
+def _pinocchio_tcp(robot, q: np.ndarray) -> np.ndarray:
+    """``robot.fk(q)`` without the input checks (``q`` is already a valid float vector)."""
+    pin.framesForwardKinematics(robot.model, robot.data, q)
+    return robot.data.oMf[robot.tcp_frame_id].homogeneous
 
 
-def _candidates_one(T: np.ndarray, g: ArmGeometry, lower: np.ndarray) -> list[list[float]]:
-    """Scalar (``math``) twin of :func:`_candidates` for one pose: three candidate joint lists."""
+def _pose_error_one(T_a: np.ndarray, target: list[float]) -> float:
+    """Pose error of ``T_a`` (4, 4) against the first three rows of the target, flattened (12,)."""
+    a = T_a[:3].ravel().tolist()
+    d = [x - y for x, y in zip(a, target)]
+    dp2 = d[3] * d[3] + d[7] * d[7] + d[11] * d[11]
+    dR2 = sum(x * x for x in d) - dp2
+    return max(math.sqrt(dp2), 2.0 * math.asin(min(math.sqrt(max(dR2, 0.0)) / _TWO_SQRT2, 1.0)))
+
+
+_SCALAR_CONTEXT: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _scalar_context(robot):
+    """Per-robot constants of the single-pose IK (geometry, limits as lists), computed once."""
+    ctx = _SCALAR_CONTEXT.get(robot)
+    if ctx is None:
+        lower, upper = robot.lower.tolist(), robot.upper.tolist()
+        ctx = (_geometry(robot), lower, upper, upper[3] - lower[3] >= 2 * math.pi - LIMIT_SLACK)
+        _SCALAR_CONTEXT[robot] = ctx
+    return ctx
+
+
+def _candidates_one(T: np.ndarray, g: ArmGeometry, lower: list[float]) -> list[list[float]]:
+    """Scalar (``math``) twin of :func:`_candidates` for one pose: the candidate joint lists.
+
+    Only the well-conditioned candidates: the two elbow branches with phi0 from the position when
+    ``sin phi1 < AXIS_TILT_SWITCH``, else the single branch with phi0 from the tool axis.
+    """
     (nx, _, ax, px), (ny, _, ay, py), (nz, _, az, pz), _ = T.tolist()
     s1 = math.hypot(ax, ay)
     phi1 = math.atan2(s1, az)
@@ -489,15 +520,16 @@ def _candidates_one(T: np.ndarray, g: ArmGeometry, lower: np.ndarray) -> list[li
     c2 = min(max(c2, -1.0), 1.0)
     s2 = math.sqrt(1.0 - c2 * c2)
     pairs = []
-    for sign in (1.0, -1.0):
-        pairs.append(
-            (math.atan2(qy, qx) - math.atan2(sign * g.L2 * s2, (g.L1 + g.L2 * c2) * c1), math.atan2(sign * s2, c2))
-        )
-    phi0 = math.atan2(-ay, -ax)
-    c0, s0 = math.cos(phi0), math.sin(phi0)
-    s2o = (-qx * s0 + qy * c0) / g.L2
-    c2o = (qx * c1 * c0 + qy * c1 * s0 + qz * s1 - g.L1) / g.L2
-    pairs.append((phi0, math.atan2(s2o, c2o)))
+    if s1 < AXIS_TILT_SWITCH:  # (nearly) vertical tool axis: phi0 from the position, two elbows
+        for sign in (1.0, -1.0):
+            phi0 = math.atan2(qy, qx) - math.atan2(sign * g.L2 * s2, (g.L1 + g.L2 * c2) * c1)
+            pairs.append((phi0, math.atan2(sign * s2, c2)))
+    else:  # tilted tool axis: phi0 from the axis (accurate to ~1e-16 / sin phi1), one branch
+        phi0 = math.atan2(-ay, -ax)
+        c0, s0 = math.cos(phi0), math.sin(phi0)
+        s2o = (-qx * s0 + qy * c0) / g.L2
+        c2o = (qx * c1 * c0 + qy * c1 * s0 + qz * s1 - g.L1) / g.L2
+        pairs.append((phi0, math.atan2(s2o, c2o)))
     two_pi, eps = 2.0 * math.pi, LIMIT_SLACK
     out = []
     for phi0, phi2 in pairs:
