@@ -85,6 +85,26 @@ def test_diagnose_names_hidden_effect(campaigns, effect):
     check_diagnosis(truth, diagnose(folder, progress=False, simulate_tracking=False))
 
 
+def test_diagnose_greedy_second_effect(tmp_path):
+    payload = {"mass": 4.0, "com_x": 0.0, "com_y": 0.02, "com_z": -0.05}
+    generate_campaign(
+        tmp_path / "c",
+        effect="viscous_friction",
+        joint="phi2",
+        parameters={"F_v": 6.0},
+        also=[("payload", None, payload)],
+        seed=4,
+        **SHORT,
+    )
+    diag = diagnose(tmp_path / "c", progress=False, simulate_tracking=False)
+    found = {(e.name, e.joint): e.parameters for e in diag.effects}
+    assert set(found) == {("viscous_friction", "phi2"), ("payload", None)}, diag.summary
+    assert abs(found[("viscous_friction", "phi2")]["F_v"] - 6.0) < 0.05 * 6.0
+    assert abs(found[("payload", None)]["mass"] - 4.0) < 0.05 * 4.0
+    assert {e.round for e in diag.effects} == {1, 2}
+    assert diag.rms_after["tau_phi2"] < 0.1 * diag.rms_before["tau_phi2"]
+
+
 def test_diagnose_names_nothing_without_hidden_effect(campaigns):
     folder, _ = campaigns[None]
     diag = diagnose(folder, progress=False)

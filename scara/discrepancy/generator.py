@@ -108,13 +108,16 @@ def _simulate_plant(robot, controller_robot, trajectory, dt, torque_terms, t_fin
     )
 
 
-def generate_run(robot, effect, joint, parameters, duration, dt, rng, temperature, noise) -> dict:
-    """Simulate one run of the true plant and return the measured signals (noisy, quantised)."""
+def generate_run(robot, hidden, duration, dt, rng, temperature, noise) -> dict:
+    """Simulate one run of the true plant and return the measured signals (noisy, quantised).
+
+    ``hidden`` : list of ``(effect, joint, parameters)`` applied in order (empty: the nominal plant).
+    """
     trajectory = exciting_moves(robot, duration, rng)
-    j = None if joint is None else list(robot.joint_names).index(joint)
+    index = lambda joint: None if joint is None else list(robot.joint_names).index(joint)  # noqa: E731
     plant = {"robot": robot, "torque_terms": [], "reference_offset": np.zeros(robot.nq)}
-    if effect is not None:
-        effect.true_dynamics(plant, joint, parameters, j)
+    for effect, joint, parameters in hidden:
+        effect.true_dynamics(plant, joint, parameters, index(joint))
     reference = trajectory if not np.any(plant["reference_offset"]) else _Shifted(trajectory, plant["reference_offset"])
     sim = _simulate_plant(plant["robot"], robot, reference, dt, plant["torque_terms"], duration)
     t = sim.t
@@ -130,8 +133,8 @@ def generate_run(robot, effect, joint, parameters, duration, dt, rng, temperatur
         temperature=np.full(len(t), temperature),
         reference_temperature=REFERENCE_TEMPERATURE,
     )
-    if effect is not None:
-        effect.true_kinematics(motion, joint, parameters, j)
+    for effect, joint, parameters in hidden:
+        effect.true_kinematics(motion, joint, parameters, index(joint))
     from scara.discrepancy.effects._kinematic import link_positions_fk
 
     tcp = link_positions_fk(motion.robot_kinematics, motion.q_link)
@@ -143,6 +146,29 @@ def generate_run(robot, effect, joint, parameters, duration, dt, rng, temperatur
     tcp = tcp + rng.normal(0.0, noise["tcp"], tcp.shape)
     temp = temperature + rng.normal(0.0, noise["temperature"], len(t))
     return {"t": t, "q_cmd": q_cmd, "q": q_meas, "tau": tau, "tcp": tcp, "temperature": temp}
+
+
+def _resolve_effect(robot, effect, joint, parameters, rng):
+    """Return ``(Effect, joint, parameters)`` after checking them (defaults drawn from ``rng``)."""
+    eff = get_effect(effect)
+    if eff.per_joint:
+        from scara.discrepancy.effects.base import EffectContext
+
+        kinds = tuple(
+            "prismatic" if "Prismatic" in robot.model.joints[i + 1].shortname() else "revolute" for i in range(robot.nq)
+        )
+        ctx = EffectContext(robot, tuple(robot.joint_names), kinds, True, True)
+        allowed = eff.joints(ctx)
+        joint = joint if joint is not None else str(rng.choice(allowed))
+        if joint not in allowed:
+            raise ValueError(f"joint must be one of {allowed} for {effect}, got {joint!r}")
+    elif joint is not None:
+        raise ValueError(f"joint must be None for the whole-robot effect {effect!r}, got {joint!r}")
+    params = dict(parameters) if parameters is not None else eff.default_parameters(robot, joint, rng)
+    missing = set(eff.parameter_names) - set(params)
+    if missing:
+        raise ValueError(f"parameters for {effect} need {list(eff.parameter_names)}, missing {sorted(missing)}")
+    return eff, joint, params
 
 
 def truth_path_for(out_dir) -> Path:
@@ -164,6 +190,7 @@ def generate_campaign(
     truth_path=None,
     robot=None,
     force: bool = False,
+    also=None,
 ) -> dict:
     """Write a synthetic campaign and its truth file; return the truth (a dict).
 
@@ -183,6 +210,9 @@ def generate_campaign(
         Overrides of :data:`DEFAULT_NOISE`.
     truth_path : path or None
         Where the truth goes (default ``<out_dir>.truth.json``, outside the campaign folder).
+    also : list of (effect, joint, parameters) or None
+        Further hidden effects on top of the first (to exercise the greedy search); ``joint`` and
+        ``parameters`` may be None (drawn from ``seed``).
     """
     from scara.robot import load_robot
 
@@ -199,27 +229,12 @@ def generate_campaign(
     noise_all.update(noise or {})
     robot = robot or load_robot()
     rng = np.random.default_rng(seed)
-    eff = None if effect is None else get_effect(effect)
-    if eff is not None and eff.per_joint:
-        from scara.discrepancy.effects.base import EffectContext
-
-        kinds = tuple(
-            "prismatic" if "Prismatic" in robot.model.joints[i + 1].shortname() else "revolute" for i in range(robot.nq)
-        )
-        ctx = EffectContext(robot, tuple(robot.joint_names), kinds, True, True)
-        allowed = eff.joints(ctx)
-        joint = joint if joint is not None else str(rng.choice(allowed))
-        if joint not in allowed:
-            raise ValueError(f"joint must be one of {allowed} for {effect}, got {joint!r}")
-    elif eff is not None and joint is not None:
-        raise ValueError(f"joint must be None for the whole-robot effect {effect!r}, got {joint!r}")
-    if eff is not None:
-        params = dict(parameters) if parameters is not None else eff.default_parameters(robot, joint, rng)
-        missing = set(eff.parameter_names) - set(params)
-        if missing:
-            raise ValueError(f"parameters for {effect} need {list(eff.parameter_names)}, missing {sorted(missing)}")
-    else:
-        params = {}
+    hidden = []
+    if effect is not None:
+        hidden.append(_resolve_effect(robot, effect, joint, parameters, rng))
+    for extra in also or ():
+        hidden.append(_resolve_effect(robot, *extra, rng=rng))
+    _, joint, params = hidden[0] if hidden else (None, joint, {})
     out = Path(out_dir).resolve()
     if out.exists() and any(out.iterdir()) and not force:
         raise ValueError(f"out_dir {str(out)!r} is not empty; choose a new folder or pass force=True")
@@ -229,9 +244,7 @@ def generate_campaign(
         raise ValueError(f"truth_path must be outside the campaign folder {str(out)!r}")
     temperatures = REFERENCE_TEMPERATURE + rng.uniform(2.0, 14.0, int(runs))
     for k in range(int(runs)):
-        data = generate_run(
-            robot, eff, joint, params, float(duration), float(dt), rng, float(temperatures[k]), noise_all
-        )
+        data = generate_run(robot, hidden, float(duration), float(dt), rng, float(temperatures[k]), noise_all)
         meta = {
             "robot": "scara",
             "format": FORMAT_VERSION,
@@ -257,6 +270,7 @@ def generate_campaign(
         "effect": effect,
         "joint": joint,
         "parameters": params,
+        "also": [{"effect": e.name, "joint": j, "parameters": p} for e, j, p in hidden[1:]],
         "noise": {k: float(v) for k, v in noise_all.items()},
         "runs": int(runs),
         "duration": float(duration),
