@@ -94,6 +94,9 @@ def test_inverse_kinematics_task3_matches_cosine_law():
         [0.0, np.pi / 2, np.radians(170), np.pi, 0.7],  # phi4 = +180°: both ends returned
         [np.radians(150), 0.0, 0.0, -np.pi, 1.1],  # every joint at a limit, elbow stretched
         [0.2, 1e-7, 0.5, 0.1, 1.0],  # almost vertical
+        [0.2, 9e-7, -2.5, 0.1, 1.0],  # just below / above the switch between the two ways to get phi0
+        [-2.0, 1.1e-6, 2.5, -3.0, 0.8],
+        [1.0, 1e-12, 0.0, 0.0, 0.7],  # almost vertical and stretched (singular)
     ],
 )
 def test_inverse_kinematics_edge_configurations(q):
