@@ -389,3 +389,14 @@ def test_diagnose_near_noise_floor(tmp_path, effect, joint, parameters, min_redu
         assert abs(diag.effects[0].parameters[name] - true) <= 0.05 * abs(true)
     ch = f"tau_{joint}"
     assert diag.rms_after[ch] <= (1 - min_reduction) * diag.rms_before[ch]
+
+
+def test_diagnose_rejects_campaign_of_another_robot(campaigns):
+    from scara.discrepancy.panda import panda_robot, panda_urdf_path
+    from scara.measurements import CampaignError
+
+    if not panda_urdf_path().is_file():
+        pytest.skip(f"example-robot-data's panda.urdf not found at {panda_urdf_path()}")
+    folder, _ = campaigns[None]
+    with pytest.raises(CampaignError, match=r"run_000.csv: row 1 \(header\), column 2 'q_cmd_phi0': unknown column"):
+        diagnose(folder, robot=panda_robot(), progress=False)
