@@ -53,6 +53,7 @@ class CandidateResult:
     heldout_reduction: float
     relative_std: dict
     violations: list
+    signature_score: float = float("nan")
     accepted: bool = False
     reasons: list = field(default_factory=list)
     round: int = 0
@@ -74,6 +75,7 @@ class CandidateResult:
             "fit_rms_reduction": self.fit_reduction,
             "heldout_rms_reduction": self.heldout_reduction,
             "relative_std": self.relative_std,
+            "signature_score": self.signature_score,
             "accepted": self.accepted,
             "reasons": self.reasons,
             "round": self.round,
@@ -235,6 +237,7 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
     cols = _columns(effect, ctx, fit_runs, joint)
     if not cols:
         return None
+    signature = float(effect.score(ctx, fit_runs, joint))
     weights = {}
     for ch, c in cols:
         e = np.concatenate([r.residual[ch][r.mask, c] for r in fit_runs])
@@ -347,6 +350,7 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
         heldout_reduction=held_red,
         relative_std={k: float(v) for k, v in rel.items()},
         violations=violations,
+        signature_score=signature,
         accepted=not reasons,
         reasons=reasons,
     )

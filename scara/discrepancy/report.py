@@ -216,6 +216,7 @@ def report_markdown(diag, figures: dict, campaign_path=None) -> str:
             [
                 c.round,
                 c.label,
+                f"{c.signature_score:.2f}",
                 params,
                 _fmt(c.delta_bic),
                 f"{c.f_p_value:.2g}",
@@ -223,7 +224,14 @@ def report_markdown(diag, figures: dict, campaign_path=None) -> str:
                 verdict,
             ]
         )
-    lines += [_table(["round", "candidate", "fitted", "ΔBIC", "F p", "held-out red.", "verdict"], rows), ""]
+    header = ["round", "candidate", "signature score", "fitted", "ΔBIC", "F p", "held-out red.", "verdict"]
+    lines += [_table(header, rows), ""]
+    lines += [
+        "Signature score (0–1, before the fit): linear effects, the share of the residual in the span of their "
+        "regressor; backlash, the excess share of TCP residual energy in the 0.2 s after the joint's velocity "
+        "reversals; link elasticity, the largest share of the TCP residual's spectrum within ±0.5 Hz.",
+        "",
+    ]
     lines += [
         "## How to read this",
         "",

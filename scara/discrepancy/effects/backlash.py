@@ -69,6 +69,28 @@ class Backlash(Effect):
         term = Jp[:, :, j] * dq[:, None] + 0.5 * H * (dq**2)[:, None]
         return {"tcp": zero_phase_lowpass(data.t, term, float(ctx.cache.get("cutoff_hz", 25.0)))}
 
+    def score(self, ctx, runs, joint):
+        """Share of the TCP residual's energy within 0.2 s after velocity reversals of the joint, minus the
+        share of time those windows cover (0: no concentration at reversals; up to 1)."""
+        j = ctx.joint_index(joint)
+        inside = total = covered = n = 0.0
+        for r in runs:
+            if "tcp" not in r.residual:
+                return float("nan")
+            v = r.v[:, j]
+            moving = np.abs(v) > 0.02 * max(float(np.abs(v).max()), 1e-12)
+            signs = np.sign(v[moving])
+            t_rev = r.t[moving][1:][signs[1:] != signs[:-1]]
+            near = np.zeros(len(r.t), dtype=bool)
+            for tr in t_rev:
+                near |= (r.t >= tr) & (r.t <= tr + 0.2)
+            e2 = np.sum(r.residual["tcp"] ** 2, axis=1)[r.mask]
+            inside += float(e2[near[r.mask]].sum())
+            total += float(e2.sum())
+            covered += float(near[r.mask].sum())
+            n += float(r.mask.sum())
+        return max(0.0, inside / total - covered / n) if total > 0 else 0.0
+
     def initial_guesses(self, ctx, runs, joint):
         hi = self.bounds(ctx, joint)["width"][1]
         return [{"width": hi * f} for f in (0.05, 0.25, 0.6)]

@@ -120,6 +120,30 @@ class Effect:
         """Physical bounds of each parameter (SI)."""
         raise NotImplementedError
 
+    def score(self, ctx: EffectContext, runs: list[RunData], joint: str | None) -> float:
+        """Signature score in [0, 1] on the current residuals (cheap, for the ranking table).
+
+        Default (linear effects): the fraction of the residual's energy, in the columns the effect
+        touches and each column scaled to unit RMS, that lies in the span of its regressor (R²).
+        """
+        if not self.linear:
+            return float("nan")
+        num = den = 0.0
+        for ch in self.channels:
+            if ch not in runs[0].residual:
+                continue
+            Ys = [self.regressor(ctx, r, joint)[ch] for r in runs]
+            for c in range(runs[0].residual[ch].shape[1]):
+                Y = np.concatenate([Yr[r.mask, c, :] for Yr, r in zip(Ys, runs)])
+                if not np.any(Y):
+                    continue
+                e = np.concatenate([r.residual[ch][r.mask, c] for r in runs])
+                e = e / max(float(np.sqrt(np.mean(e**2))), 1e-300)
+                fit = Y @ np.linalg.lstsq(Y, e, rcond=None)[0]
+                num += float(fit @ fit)
+                den += float(e @ e)
+        return num / den if den > 0 else 0.0
+
     # ------------------------------------------------------------------ model term
     def regressor(self, ctx: EffectContext, data: RunData, joint: str | None) -> dict[str, np.ndarray]:
         """Return ``{channel: Y}`` with ``Y`` of shape (n, m_channel, n_params) (linear effects)."""

@@ -65,6 +65,28 @@ class LinkElasticity(Effect):
         d = mode_deflection(data.t, data.a[:, j], parameters["frequency"], parameters["damping"])
         return {"tcp": Jp[:, :, j] * d[:, None]}
 
+    def score(self, ctx, runs, joint):
+        """Narrow-band peak of the TCP residual's spectrum in the allowed band: the largest share of the
+        residual's energy in a band of ±0.5 Hz (0: flat spectrum; up to 1: a single line)."""
+        f_lo, f_hi = self.bounds(ctx, joint)["frequency"]
+        best = 0.0
+        for r in runs:
+            if "tcp" not in r.residual:
+                return float("nan")
+            e = r.residual["tcp"] - r.residual["tcp"].mean(0)
+            dt = float(np.median(np.diff(r.t)))
+            P = np.sum(np.abs(np.fft.rfft(e, axis=0)) ** 2, axis=1)
+            f = np.fft.rfftfreq(len(e), dt)
+            band = (f >= f_lo) & (f <= f_hi)
+            if not np.any(band) or P.sum() == 0:
+                continue
+            csum = np.concatenate([[0.0], np.cumsum(P)])
+            width = max(1, int(round(0.5 / (f[1] - f[0]))))
+            idx = np.flatnonzero(band)
+            shares = [(csum[min(k + width + 1, len(P))] - csum[max(k - width, 0)]) / csum[-1] for k in idx]
+            best = max(best, float(max(shares)))
+        return best
+
     def initial_guesses(self, ctx, runs, joint):
         f_max = self.bounds(ctx, joint)["frequency"][1]
         return [{"frequency": f, "damping": 0.05} for f in np.geomspace(1.5, f_max * 0.9, 16)]
