@@ -209,3 +209,15 @@ def test_first_mode_classical_results():
 def test_models_reject_invalid_parameters(make, message):
     with pytest.raises(ValueError, match=message):
         make()
+
+
+def test_two_link_with_tiny_free_second_link_equals_one_link_with_lumped_mass(two_link):
+    """Second derivation path: through the free hinge a tiny link 2 acts on link 1 as a point mass (hub 2)."""
+    tiny = FlexibleLink(0.02, 0.01, 1.0)
+    two = TwoLinkArm(LINK, tiny, 1.0, 0.1, 0.2, 0.0, 0.0, 0.0, modes=2)
+    M_L1 = 0.2 + tiny.mass
+    J_L1 = tiny.mass_per_length * tiny.length**3 / 3  # the nominal load of the two-link model's shapes
+    one = OneLinkArm(LINK, 0.1, M_L1, 0.0, nominal_tip_mass=M_L1, nominal_tip_inertia=J_L1)
+    ev_two = two.eigenvalues().imag[::2]
+    np.testing.assert_array_equal(ev_two[:2], 0.0)  # two rigid joints, despite frequencies up to 1e6 rad/s
+    np.testing.assert_allclose(ev_two[2:4], one.eigenvalues().imag[2::2], rtol=5e-4)

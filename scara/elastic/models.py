@@ -112,9 +112,10 @@ def linearized_eigenvalues(M, K, Q=None, zero_tol: float = 1e-9) -> np.ndarray:
     """Return the eigenvalues of ``M ddq + K dq = Q u`` (state matrix of :func:`linearized_state_space`).
 
     They are ``+-j omega`` with ``omega^2`` the generalized eigenvalues of ``K v = omega^2 M v``
-    (symmetric, so computed by ``eigh``; rigid-body modes give exact zeros, ``omega^2 < zero_tol *
-    max omega^2`` counts as zero). The input matrix ``Q`` does not change them; it is accepted so a
-    model can be passed as its matrices.
+    (symmetric, so computed by ``eigh``). Rigid-body modes give exact zeros: as many as the null
+    space of ``K`` has dimensions (singular values below ``zero_tol`` times the largest), so widely
+    spread frequencies are never mistaken for zeros. The input matrix ``Q`` does not change them;
+    it is accepted so a model can be passed as its matrices.
 
     Returns
     -------
@@ -132,9 +133,13 @@ def linearized_eigenvalues(M, K, Q=None, zero_tol: float = 1e-9) -> np.ndarray:
         linearized_state_space(M, K, Q)  # shape check of Q
     if np.any(np.linalg.eigvalsh(0.5 * (M + M.T)) <= 0):
         raise ValueError("M must be symmetric positive definite")
-    omega2 = eigh(0.5 * (K + K.T), 0.5 * (M + M.T), eigvals_only=True)
-    omega2 = np.where(omega2 < zero_tol * max(np.max(np.abs(omega2)), 1e-300), 0.0, omega2)
-    omega = np.sqrt(np.sort(omega2))
+    omega2 = np.sort(eigh(0.5 * (K + K.T), 0.5 * (M + M.T), eigvals_only=True))
+    singular = np.linalg.svd(K, compute_uv=False)
+    n_zero = int(np.sum(singular <= zero_tol * max(singular[0], 1e-300)))
+    omega2[:n_zero] = 0.0
+    if np.any(omega2 < 0):
+        raise ValueError("K must be positive semi-definite (negative omega^2 found)")
+    omega = np.sqrt(omega2)
     pairs = np.column_stack([1j * omega, -1j * omega])
     pairs[omega == 0] = 0.0  # exact zeros, no signed -0j
     return np.ravel(pairs)
