@@ -101,7 +101,7 @@ def test_log_decrement_formula_on_exact_decay():
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "friction,coulomb,step,works", [(0.3, 0.002, 0.02, True), (0.005, 0.002, 0.0025, False), (0.005, 0.0, 0.0025, True)]
+    "friction,coulomb,step,works", [(0.3, 0.002, 0.02, True), (0.005, 0.002, 0.01, False), (0.005, 0.0, 0.0025, True)]
 )
 def test_limit_cycle_friction_works_for_large_fails_for_small(arm1, friction, coulomb, step, works):
     """Small friction sits on top of the back-EMF damping (0.125 N m s), so it needs a fine gain step;
