@@ -171,6 +171,10 @@ def test_normalisation_changes_conditioning_not_eigenvalues():
         np.testing.assert_allclose(arm.eigenvalues(), reference, rtol=1e-9, atol=1e-9)
     cond = {n: condition_numbers(arm)["mass_matrix"] for n, arm in arms.items()}
     assert cond[1e-4] > 50 * cond["mass"]
+    # with the payload as nominal load, mode 3 has nearly a node at the tip: phi(l) = 1 scaling is terrible
+    loaded = {n: OneLinkArm(LINK, 0.1, 0.1, 0.0005, 0.1, 0.0005, modes=3, normalisation=n) for n in ("mass", "tip")}
+    np.testing.assert_allclose(loaded["tip"].eigenvalues(), loaded["mass"].eigenvalues(), rtol=1e-8, atol=1e-8)
+    assert condition_numbers(loaded["tip"])["mass_matrix"] > 1e4 * condition_numbers(loaded["mass"])["mass_matrix"]
 
 
 def test_time_scale_groups_separate_by_mode_index(one_link, two_link):

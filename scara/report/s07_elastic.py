@@ -20,7 +20,7 @@ def torque_pulse(amplitude: float = 0.3, duration: float = 0.22):
 
 
 def section(ctx: DemoContext) -> Section:
-    from scara.elastic import condition_numbers, fem_beam_frequencies, time_scale_table
+    from scara.elastic import OneLinkArm, condition_numbers, fem_beam_frequencies, time_scale_table
     from scara.elastic.examples import WORKED_LINK, example_two_link, worked_example_one_link
     from scara.elastic.plots import plot_beam_modes, plot_rigid_and_fast, plot_time_scales
 
@@ -60,13 +60,16 @@ def section(ctx: DemoContext) -> Section:
     )  # fmt: skip
 
     cond_rows = []
-    for label, norm in [("ρl (spec)", "mass"), ("1 kg (lab)", 1.0), ("φ(l) = 1", "tip"), ("1e-4 kg", 1e-4)]:
-        a = worked_example_one_link(modes=3, normalisation=norm)
-        c = condition_numbers(a)
-        cond_rows.append(
-            [label, f"{c['mass_matrix']:.3g}", f"{c['modal_matrix']:.3g}", f"{a.eigenvalues()[2].imag:.4f}"]
-        )
-    cond_table = markdown_table(["normalisation", "cond M(0)", "cond modal matrix", "ω_1 [rad/s]"], cond_rows)
+    for nominal, (ML, JL) in (("none", (0.0, 0.0)), ("= payload", (0.1, 0.0005))):
+        for label, norm in [("ρl (spec)", "mass"), ("1 kg (lab)", 1.0), ("φ(l) = 1", "tip"), ("1e-4 kg", 1e-4)]:
+            a = OneLinkArm(link, 0.1, 0.1, 0.0005, ML, JL, modes=3, normalisation=norm)
+            c = condition_numbers(a)
+            cond_rows.append([nominal, label, f"{c['mass_matrix']:.3g}", f"{c['elastic_stiffness']:.3g}",
+                              f"{c['modal_matrix']:.3g}", f"{a.eigenvalues()[2].imag:.6f}"])  # fmt: skip
+    cond_table = markdown_table(
+        ["nominal tip load", "normalisation", "cond M(0)", "cond K (elastic)", "cond modal matrix", "ω_1 [rad/s]"],
+        cond_rows,
+    )
 
     duration = 1.2 if ctx.fast else 2.0
     sim = arm.simulate(np.linspace(0, duration, 601), torque=torque_pulse(), rtol=1e-8, atol=1e-10)
@@ -102,7 +105,8 @@ separation of the groups (singular-perturbation structure; the two-link numbers 
 ![time scales]({fig_scales})
 
 **Mode normalisation and conditioning** (worked example, 3 modes): the model is the same in exact
-arithmetic (same ω_1) but its matrices are conditioned very differently:
+arithmetic (same ω_1) but its matrices are conditioned very differently. With the payload as nominal
+tip load the third mode has almost a node at the tip (φ_3(l) ≈ 0), so "φ(l) = 1" blows it up:
 
 {cond_table}
 
