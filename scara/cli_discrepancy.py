@@ -103,7 +103,7 @@ def register(sub) -> None:
     p.add_argument("--dt", type=float, default=1e-3, help="sample step [s] (default 1e-3)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--noise", nargs="*", help="noise overrides key=value (tau, tcp, q_quantum, ...)")
-    p.add_argument("--truth", default=None, help="truth file (default <out_dir>.truth.json, outside the campaign)")
+    p.add_argument("--truth", default=None, help="truth file (default <out_dir>/.truth/truth.json, not among the runs)")
     p.add_argument("--force", action="store_true", help="write into a non-empty folder")
     p.set_defaults(func=_cmd_make_campaign)
 

@@ -116,7 +116,7 @@ def test_diagnose_names_nothing_without_hidden_effect(campaigns):
 def test_workflow_never_opens_the_truth_file(campaigns, tmp_path, monkeypatch):
     folder, truth = campaigns["payload"]
     truth_path = Path(truth["truth_path"]).resolve()
-    assert truth_path.is_file() and folder.resolve() not in truth_path.parents
+    assert truth_path.is_file() and truth_path.parent != folder.resolve()
     opened = []
     real_open, real_read_text = builtins.open, Path.read_text
 
@@ -163,14 +163,17 @@ def test_cli_diagnose_refuses_campaign_folder(campaigns, tmp_path, capsys):
     from scara.cli import main
 
     folder, _ = campaigns[None]
+
+    def snapshot():
+        return sorted((str(p.relative_to(folder)), p.stat().st_mtime_ns) for p in folder.rglob("*"))
+
+    before = snapshot()
     assert main(["diagnose", str(folder), "--out", str(folder / "x"), "--no-progress"]) == 2
     assert "inside the campaign folder" in capsys.readouterr().err
     assert main(["diagnose", str(folder), "--out", str(tmp_path / "r"), "--no-progress"]) == 0
     assert "no missing effect found" in capsys.readouterr().out
     assert main(["diagnose", str(folder), "--out", str(tmp_path / "r"), "--no-progress"]) == 2
-    assert sorted(p.name for p in folder.iterdir()) == sorted(
-        f"run_00{k}.{e}" for k in range(3) for e in ("csv", "json")
-    )
+    assert snapshot() == before, "diagnose changed the campaign folder"
 
 
 def test_tracking_channel_shrinks_with_payload(campaigns):
@@ -182,7 +185,7 @@ def test_tracking_channel_shrinks_with_payload(campaigns):
     assert diag.rms_before[worst] > 10 * diag.rms_after[worst], (worst, diag.rms_before[worst], diag.rms_after[worst])
 
 
-def test_cli_make_campaign_writes_truth_outside(tmp_path, capsys):
+def test_cli_make_campaign_writes_truth_apart_from_the_runs(tmp_path, capsys):
     from scara.cli import main
 
     code = main(
@@ -204,15 +207,17 @@ def test_cli_make_campaign_writes_truth_outside(tmp_path, capsys):
         ]
     )
     assert code == 0
-    truth = json.loads((tmp_path / "c.truth.json").read_text())
+    truth = json.loads((tmp_path / "c" / ".truth" / "truth.json").read_text())
     assert truth["effect"] == "viscous_friction" and truth["parameters"] == {"F_v": 5.0}
     assert sorted(p.name for p in (tmp_path / "c").iterdir()) == [
+        ".truth",
         "run_000.csv",
         "run_000.json",
         "run_001.csv",
         "run_001.json",
     ]
     assert "truth" not in (tmp_path / "c" / "run_000.json").read_text()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c"], "make-campaign wrote outside its folder"
 
 
 def test_generate_campaign_rejects_bad_arguments(tmp_path):
@@ -222,7 +227,7 @@ def test_generate_campaign_rejects_bad_arguments(tmp_path):
         generate_campaign(tmp_path / "b", effect="viscous_friction", joint="phi9")
     with pytest.raises(ValueError, match="runs must be >= 2"):
         generate_campaign(tmp_path / "c", runs=1)
-    with pytest.raises(ValueError, match="truth_path must be outside"):
+    with pytest.raises(ValueError, match="truth_path must not sit among the runs"):
         generate_campaign(tmp_path / "d", truth_path=tmp_path / "d" / "t.json", runs=2, duration=0.5, dt=2e-3)
 
 

@@ -171,10 +171,17 @@ def _resolve_effect(robot, effect, joint, parameters, rng):
     return eff, joint, params
 
 
+TRUTH_SUBFOLDER = ".truth"
+
+
 def truth_path_for(out_dir) -> Path:
-    """Return the default truth file of a campaign folder: ``<folder>.truth.json`` next to it."""
-    out = Path(out_dir).resolve()
-    return out.with_name(out.name + ".truth.json")
+    """Return the default truth file of a campaign folder: ``<folder>/.truth/truth.json``.
+
+    It stays inside the folder the generator was given (nothing is written elsewhere) but not
+    among the runs: :func:`scara.measurements.load_campaign` reads only the top-level run files,
+    and the workflow never opens this file (a test checks it).
+    """
+    return Path(out_dir).resolve() / TRUTH_SUBFOLDER / "truth.json"
 
 
 def generate_campaign(
@@ -209,7 +216,7 @@ def generate_campaign(
     noise : dict or None
         Overrides of :data:`DEFAULT_NOISE`.
     truth_path : path or None
-        Where the truth goes (default ``<out_dir>.truth.json``, outside the campaign folder).
+        Where the truth goes (default ``<out_dir>/.truth/truth.json``, not among the runs).
     also : list of (effect, joint, parameters) or None
         Further hidden effects on top of the first (to exercise the greedy search); ``joint`` and
         ``parameters`` may be None (drawn from ``seed``).
@@ -240,8 +247,8 @@ def generate_campaign(
         raise ValueError(f"out_dir {str(out)!r} is not empty; choose a new folder or pass force=True")
     out.mkdir(parents=True, exist_ok=True)
     truth_file = Path(truth_path).resolve() if truth_path is not None else truth_path_for(out)
-    if out == truth_file.parent or out in truth_file.parents:
-        raise ValueError(f"truth_path must be outside the campaign folder {str(out)!r}")
+    if truth_file.parent == out:
+        raise ValueError(f"truth_path must not sit among the runs of {str(out)!r} (use a subfolder or another folder)")
     temperatures = REFERENCE_TEMPERATURE + rng.uniform(2.0, 14.0, int(runs))
     for k in range(int(runs)):
         data = generate_run(robot, hidden, float(duration), float(dt), rng, float(temperatures[k]), noise_all)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
 
 from scara.demo import DemoContext, Section, markdown_table
@@ -16,62 +15,61 @@ def section(ctx: DemoContext) -> Section:
     size = {"runs": 3, "duration": 4.0, "dt": 2e-3} if ctx.fast else {"runs": 4, "duration": 8.0, "dt": 1e-3}
     cases = [("coulomb_friction", "phi2")] if ctx.fast else [("coulomb_friction", "phi2"), (None, None)]
     parts, figures = [], []
-    with tempfile.TemporaryDirectory() as tmp:
-        for effect, joint in cases:
-            folder = Path(tmp) / f"campaign_{effect}"
-            truth = generate_campaign(folder, effect=effect, joint=joint, seed=9, **size)
-            diag = diagnose(folder, robot=ctx.robot, progress=False)
-            hidden = (
-                "none"
-                if effect is None
-                else f"`{effect}` on `{joint}` with "
-                + ", ".join(f"{k} = {v:.4g}" for k, v in truth["parameters"].items())
+    # the campaigns stay in the report folder, so the reader can diagnose them again by hand
+    for effect, joint in cases:
+        folder = ctx.out_dir / "campaigns" / f"campaign_{effect}"
+        truth = generate_campaign(folder, effect=effect, joint=joint, seed=9, force=True, **size)
+        diag = diagnose(folder, robot=ctx.robot, progress=False)
+        hidden = (
+            "none"
+            if effect is None
+            else f"`{effect}` on `{joint}` with " + ", ".join(f"{k} = {v:.4g}" for k, v in truth["parameters"].items())
+        )
+        named = (
+            "no missing effect found"
+            if not diag.effects
+            else "; ".join(
+                f"`{e.label}`: " + ", ".join(f"{k} = {v:.4g} ± {e.uncertainty[k]:.2g}" for k, v in e.parameters.items())
+                for e in diag.effects
             )
-            named = (
-                "no missing effect found"
-                if not diag.effects
-                else "; ".join(
-                    f"`{e.label}`: "
-                    + ", ".join(f"{k} = {v:.4g} ± {e.uncertainty[k]:.2g}" for k, v in e.parameters.items())
-                    for e in diag.effects
-                )
-            )
-            ranking = sorted((c for c in diag.candidates if c.round == 1), key=lambda c: -c.delta_bic)[:5]
-            rows = [
-                [
-                    c.label,
-                    f"{c.delta_bic:.4g}",
-                    f"{100 * c.heldout_reduction:.1f} %",
-                    "accepted" if c.accepted else c.reasons[0],
-                ]
-                for c in ranking
+        )
+        ranking = sorted((c for c in diag.candidates if c.round == 1), key=lambda c: -c.delta_bic)[:5]
+        rows = [
+            [
+                c.label,
+                f"{c.delta_bic:.4g}",
+                f"{100 * c.heldout_reduction:.1f} %",
+                "accepted" if c.accepted else c.reasons[0],
             ]
-            gap = [
-                [
-                    c,
-                    f"{diag.rms_before[c]:.4g}",
-                    f"{diag.rms_after[c]:.4g}",
-                    f"{100 * (1 - diag.rms_after[c] / diag.rms_before[c]):.1f} %",
-                ]
-                for c in diag.channels
+            for c in ranking
+        ]
+        gap = [
+            [
+                c,
+                f"{diag.rms_before[c]:.4g}",
+                f"{diag.rms_after[c]:.4g}",
+                f"{100 * (1 - diag.rms_after[c] / diag.rms_before[c]):.1f} %",
             ]
-            parts.append(
-                f"**Hidden effect: {hidden}.** {size['runs']} runs × {size['duration']:g} s of jerk-limited moves "
-                "under "
-                f"computed torque, noise and quantisation; held-out run(s): {', '.join(diag.heldout_runs)}.\n\n"
-                f"Named: {named}.\n\n"
-                + markdown_table(["candidate (round 1, best 5)", "ΔBIC", "held-out RMS reduction", "verdict"], rows)
-                + "\n\n"
-                + markdown_table(["channel", "held-out RMS nominal", "augmented", "reduction"], gap)
-            )
-            if diag.effects:
-                figures.append(ctx.save_figure(figure_overlay(diag), f"discrepancy_overlay_{effect}.png"))
-                figures.append(ctx.save_figure(figure_rms_bars(diag), f"discrepancy_rms_{effect}.png"))
+            for c in diag.channels
+        ]
+        parts.append(
+            f"**Hidden effect: {hidden}.** {size['runs']} runs × {size['duration']:g} s of jerk-limited moves "
+            "under "
+            f"computed torque, noise and quantisation; held-out run(s): {', '.join(diag.heldout_runs)}.\n\n"
+            f"Named: {named}.\n\n"
+            + markdown_table(["candidate (round 1, best 5)", "ΔBIC", "held-out RMS reduction", "verdict"], rows)
+            + "\n\n"
+            + markdown_table(["channel", "held-out RMS nominal", "augmented", "reduction"], gap)
+        )
+        if diag.effects:
+            figures.append(ctx.save_figure(figure_overlay(diag), f"discrepancy_overlay_{effect}.png"))
+            figures.append(ctx.save_figure(figure_rms_bars(diag), f"discrepancy_rms_{effect}.png"))
     body = (
         "The workflow of spec/discrepancy.md: residuals of the nominal model (inverse dynamics on the measured "
         "motion, forward kinematics for the TCP), every candidate effect fitted on the fitting runs, accepted only "
         "with ΔBIC > 10, F-test, relative standard deviation < 10 %, plausible parameters and ≥ 10 % less RMS on "
-        "held-out runs. Run it on your own data with `scara diagnose CAMPAIGN --out OUT`.\n\n"
+        "held-out runs. Run it on your own data with `scara diagnose CAMPAIGN --out OUT`; the campaigns below are "
+        "kept in `campaigns/` of this report folder (their truth in `.truth/`, never read by the workflow).\n\n"
         + "\n\n".join(parts)
         + "\n\n"
         + "\n\n".join(f"![{Path(f).stem}]({f})" for f in figures)
