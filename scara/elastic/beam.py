@@ -274,6 +274,8 @@ def beam_modes(
         if normalisation == "mass":
             scale = np.sqrt(rho * length / gen_mass)
         elif normalisation == "tip":
+            if np.any(np.abs(tip) < 1e-12 * np.max(np.abs(phi), axis=0)):
+                raise ValueError("normalisation='tip' is impossible: a mode has a node at the tip (phi_j(l) = 0)")
             scale = 1.0 / tip
         elif normalisation == "raw":
             scale = np.ones(modes)

@@ -184,9 +184,8 @@ def _lagrange(T, V, q, parameters) -> CompiledModel:
             M[i, j] += coeff
             M[j, i] += coeff
     momentum = M * sp.Matrix(vs)  # p = dT/dv
-    dT_dq = [sp.expand(T_p.diff(qi)) for qi in qs]
-    h = momentum.jacobian(qs) * sp.Matrix(vs) - sp.Matrix(dT_dq)
-    h = h.applyfunc(sp.expand)
+    dT_dq = sp.Matrix([T_p.diff(qi) for qi in qs])
+    h = momentum.jacobian(qs) * sp.Matrix(vs) - dT_dq
     K = sp.hessian(V_p, qs)
     if any(s in K.free_symbols for s in qs):
         raise ValueError("the potential energy must be quadratic in q")
