@@ -79,9 +79,10 @@ def identification_campaign(fast: bool = False, seed: int = 0) -> dict[str, Camp
                                   "1", decay, {"t": t, "strain": strain})  # fmt: skip
 
     arm1 = lab_arm(modes=1)
-    for label, friction in (("friction_large", 0.3), ("friction_small", 0.005)):
+    # the small friction sits on the back-EMF damping (0.125 N m s): it needs a finer gain step
+    for label, friction, step in (("friction_large", 0.3, 0.02), ("friction_small", 0.005, 0.005)):
         onset = -(friction + LAB_MOTOR.back_emf_damping) / LAB_MOTOR.voltage_gain
-        gains = onset * np.arange(0.96, 2.0, 0.02)
+        gains = onset * np.arange(1 - 3.3 * step, 2.0, step)
         est = pr.limit_cycle_scan(
             lambda g, f=friction: ex.limit_cycle_run(arm1, LAB_MOTOR, g, viscous_friction=f, rng=rng), gains, LAB_MOTOR
         )
