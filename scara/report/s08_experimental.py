@@ -45,7 +45,7 @@ def section(ctx: DemoContext) -> Section:
             "lab_gauge_motor.png",
         ),  # fmt: skip
     ]
-    small = res["friction_small"]
+    small, large = res["friction_small"], res["friction_large"]
     body = f"""
 The identification procedures of the two-axis elastic robot, each applied to simulated, noisy
 measurements of the one-link model (lab motor r = 10, K_m = K_b = 0.05, R = 2 Ω; structural damping
@@ -60,9 +60,10 @@ not the clamped ω_1); the log decrement measures the damping of the held link's
 (structural damping plus what the hub's PD adds). The limit-cycle method **fails for small friction**,
 as the report says: with {small.truth} N m s the estimate is {small.estimate:.4f} N m s
 ({100 * small.relative_error:.0f} % off). The cause is Coulomb friction: it damps small oscillations
-like an extra viscous term 4F_c/(π a ω), so the limit cycle starts late by about the same
-{res["friction_large"].estimate - res["friction_large"].truth:.3f} N m s in both runs — negligible
-against 0.3 N m s, three times 0.005 N m s (and the friction is what is left after subtracting the
+like an extra viscous term 4F_c/(π a ω), so the limit cycle starts late — by
+{large.estimate - large.truth:.4f} N m s with 0.3 N m s of friction and by {small.estimate - small.truth:.4f} N m s
+with 0.005 N m s: a few per cent of the first, {(small.estimate - small.truth) / small.truth:.1f} times the second
+(and the friction is what is left after subtracting the
 motor's back-EMF damping {LAB_MOTOR.back_emf_damping} N m s from the onset, so the gain step must
 be fine). Without Coulomb friction a fine scan recovers the small value too
 (tests/test_elastic_procedures.py).
