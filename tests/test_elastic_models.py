@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from scara.elastic import (
     FlexibleLink,
@@ -225,3 +227,20 @@ def test_two_link_with_tiny_free_second_link_equals_one_link_with_lumped_mass(tw
     ev_two = two.eigenvalues().imag[::2]
     np.testing.assert_array_equal(ev_two[:2], 0.0)  # two rigid joints, despite frequencies up to 1e6 rad/s
     np.testing.assert_allclose(ev_two[2:4], one.eigenvalues().imag[2::2], rtol=5e-4)
+
+
+@settings(derandomize=True, deadline=None, max_examples=25)
+@given(
+    length=st.floats(0.2, 1.5),
+    rho=st.floats(0.2, 5.0),
+    EI=st.floats(1.0, 100.0),
+    payload_mass=st.floats(0.0, 1.0),
+    payload_inertia=st.floats(0.0, 0.01),
+)
+def test_one_link_with_huge_hub_inertia_has_the_beam_frequencies(length, rho, EI, payload_mass, payload_inertia):
+    """A (nearly) immovable hub clamps the link; with nominal = true payload the shapes are exact eigenfunctions,
+    so the model's elastic eigenvalues are the beam's omega_j, and M stays positive definite."""
+    link = FlexibleLink(length, rho, EI)
+    arm = OneLinkArm(link, 1e9, payload_mass, payload_inertia, payload_mass, payload_inertia, modes=3)
+    assert np.all(np.linalg.eigvalsh(arm.mass_matrix(np.zeros(4))) > 0)
+    np.testing.assert_allclose(arm.eigenvalues().imag[2::2], arm.shapes.omega, rtol=1e-6)
