@@ -130,6 +130,11 @@
       <origin xyz="0 0 0.025" rpy="0 0 0"/>
       <geometry><cylinder radius="0.04" length="0.05"/></geometry>
     </collision>
+    <visual name="quill_shaft">
+      <origin xyz="0 0 0.925" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.5500000000000002"/></geometry>
+      <material name="quill_silver"/>
+    </visual>
   </link>
   <link name="frame_7">
   </link>

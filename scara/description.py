@@ -247,3 +247,6 @@ EVENING_TEMPERATURE = 30.0
 
 #: Visual-only dimensions that the spec does not give (assumptions, used for drawing only).
 GRIPPER_DIAMETER = 0.080  # [m] gripper between tube end and TCP (length L5)
+#: Spline shaft above the quill tube, drawn so the quill visibly runs through the elbow arm at every
+#: stroke (the spec's 0.6 m tube ends (h3 - 0.6) m below the arm). No mass, no collision.
+QUILL_SHAFT_DIAMETER = 0.040  # [m]

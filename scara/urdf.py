@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scara.description import GRIPPER_DIAMETER, BodyInertia, DHRow, ScaraParameters
+from scara.description import GRIPPER_DIAMETER, QUILL_SHAFT_DIAMETER, BodyInertia, DHRow, ScaraParameters
 
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 SCARA_URDF_PATH = ROBOTS_DIR / "scara.urdf"
@@ -323,12 +323,22 @@ def scara_shapes(p: ScaraParameters) -> dict[str, tuple[Shape, ...]]:
         name="quill_tube",
     )
     gripper = Shape("cylinder", (GRIPPER_DIAMETER / 2, p.L5), (0, 0, p.L5 / 2), material="gripper_red", name="gripper")
+    # visual only: from the tube top to the top of the elbow arm at full stroke (see QUILL_SHAFT_DIAMETER)
+    shaft_bottom, shaft_top = p.L5 + p.L4, p.upper[4] + p.D_A2
+    shaft = Shape(
+        "cylinder",
+        (QUILL_SHAFT_DIAMETER / 2, shaft_top - shaft_bottom),
+        (0, 0, (shaft_bottom + shaft_top) / 2),
+        material="quill_silver",
+        collision=False,
+        name="quill_shaft",
+    )
     return {
         "base_link": (socket,),
         "column": (column,),
         "shoulder": (sphere, shoulder_tube, housing),
         "elbow_arm": (elbow_tube, quill_guide),
-        "quill": (quill, gripper),
+        "quill": (quill, gripper, shaft),
     }
 
 

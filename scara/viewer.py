@@ -159,6 +159,14 @@ def draw_tcp_path(viz, points, name: str = "tcp_path", color: int = TCP_PATH_COL
         raise ValueError(f"points must be a finite array of shape (m >= 2, 3), got {points.shape}")
     line = g.Line(g.PointsGeometry(points.T.astype(np.float32)), g.LineBasicMaterial(color=color, linewidth=3))
     viz.viewer[f"scara/{name}"].set_object(line)
+    # WebGL draws lines one pixel wide whatever the linewidth: dots every ~5 mm make the path visible
+    length = float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+    step = max(1, int(len(points) / max(length / 0.005, 1.0)))
+    sub = points[::step].T.astype(np.float32)
+    rgb = np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255], np.float32)[:, None] / 255.0
+    # MeshCat's PointsMaterial takes its colours from the vertices
+    dots = g.Points(g.PointsGeometry(sub, color=np.repeat(rgb, sub.shape[1], axis=1)), g.PointsMaterial(size=0.015))
+    viz.viewer[f"scara/{name}_dots"].set_object(dots)
     marker = g.Sphere(0.012)
     viz.viewer[f"scara/{name}_start"].set_object(marker, g.MeshLambertMaterial(color=0x2CA02C))
     viz.viewer[f"scara/{name}_start"].set_transform(_translation(points[0]))
@@ -221,7 +229,7 @@ def draw_floor(viz, size: float = 2.4, color: int = 0xB8BCC4) -> None:
     viz.viewer["scara_floor"].set_transform(_translation([0.0, 0.0, -0.005]))
 
 
-def set_camera(viz, position=(1.7, -2.3, 1.9), target=(0.45, 0.0, 0.6)) -> None:
+def set_camera(viz, position=(1.5, -1.9, 1.6), target=(0.45, 0.0, 0.55)) -> None:
     """Place the default camera at ``position`` looking at ``target`` (frame 0, z up) [m]."""
     viz.viewer["/Cameras/default"].set_transform(_translation(target))
     offset = np.asarray(position, float) - np.asarray(target, float)

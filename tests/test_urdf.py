@@ -117,7 +117,7 @@ def test_geometry_models_load_with_primitive_shapes(robot):
         per_link[link] = per_link.get(link, 0) + 1
     # socket | column | sphere, tube, elbow housing | elbow tube | quill tube, gripper
     assert per_link == {"base_link": 1, "column": 1, "shoulder": 3, "elbow_arm": 1, "quill": 2}
-    assert len(robot.visual_model.geometryObjects) == 9  # + the visual-only quill guide
+    assert len(robot.visual_model.geometryObjects) == 10  # + the visual-only quill guide and spline shaft
     socket = robot.collision_model.geometryObjects[robot.collision_model.getGeometryId("base_link_0")]
     assert socket.geometry.radius == pytest.approx(0.15) and 2 * socket.geometry.halfLength == pytest.approx(0.2)
 

@@ -171,16 +171,19 @@ def _robot_pixels(image: np.ndarray) -> dict[str, int]:
 
 @pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed (.ci/run installs Debian's chromium)")
 def test_animation_html_draws_the_robot_in_headless_chromium(robot, tmp_path):
-    html = viewer.export_animation_html(robot, scara.simulate(robot, Line()), tmp_path / "move.html", fps=20)
+    result = scara.simulate(robot, Line())
+    html = viewer.export_animation_html(robot, result, tmp_path / "move.html", fps=20)
     pixels = _robot_pixels(_screenshot(html, tmp_path / "move.png"))
-    # negative control: the same page without the robot and the path has none of these colours
+    # negative controls: the same page without the robot (and path), and the same motion without the path
     empty = tmp_path / "empty.html"
     empty.write_text(_empty_scene_html(robot))
     blank = _robot_pixels(_screenshot(empty, tmp_path / "empty.png"))
+    no_path = viewer.export_animation_html(robot, result, tmp_path / "no_path.html", fps=20, tcp_path=False)
+    without_path = _robot_pixels(_screenshot(no_path, tmp_path / "no_path.png"))
     # (only the small axes triad at the origin has a few reddish pixels)
     assert blank["orange"] < 100 and blank["red"] < 100, blank
     assert pixels["orange"] > max(500, 10 * blank["orange"]), f"robot not drawn: {pixels} (see {tmp_path})"
-    assert pixels["red"] > blank["red"] + 40, f"TCP path not drawn: {pixels} vs empty scene {blank}"
+    assert pixels["red"] > without_path["red"] + 30, f"TCP path not drawn: {pixels} vs no path {without_path}"
 
 
 def _empty_scene_html(robot) -> str:
