@@ -285,11 +285,12 @@ def test_cache_is_reused_and_detects_stale_entries(tmp_path, monkeypatch):
     heavier = (*p.bodies()[:3], body_with_payload(p.bodies()[3], 1.0, (0, 0, 0)))
     assert lagrange.cache_key(p, heavier) != key
     assert lagrange.cache_key(p, p.bodies(), rotate_com=False) != key
-    edited = tmp_path / "lagrange_edited.py"
-    edited.write_bytes(open(lagrange.__file__, "rb").read() + b"\n# edited\n")
-    monkeypatch.setattr(lagrange, "__file__", str(edited))
-    assert lagrange.cache_key(p, p.bodies()) != key
-    monkeypatch.undo()
+    for module in (lagrange.derivation,):  # the code behind an entry
+        edited = tmp_path / f"{module.__name__}_edited.py"
+        edited.write_bytes(open(module.__file__, "rb").read() + b"\n# edited\n")
+        monkeypatch.setattr(module, "__file__", str(edited))
+        assert lagrange.cache_key(p, p.bodies()) != key, module.__name__
+        monkeypatch.undo()
     import importlib.metadata
 
     real = importlib.metadata.version
