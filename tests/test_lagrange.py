@@ -285,7 +285,7 @@ def test_cache_is_reused_and_detects_stale_entries(tmp_path, monkeypatch):
     heavier = (*p.bodies()[:3], body_with_payload(p.bodies()[3], 1.0, (0, 0, 0)))
     assert lagrange.cache_key(p, heavier) != key
     assert lagrange.cache_key(p, p.bodies(), rotate_com=False) != key
-    for module in (lagrange.derivation,):  # the code behind an entry
+    for module in (lagrange.trig, lagrange.derivation, lagrange.codegen, lagrange.cache):  # the code behind an entry
         edited = tmp_path / f"{module.__name__}_edited.py"
         edited.write_bytes(open(module.__file__, "rb").read() + b"\n# edited\n")
         monkeypatch.setattr(module, "__file__", str(edited))
