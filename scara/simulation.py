@@ -59,7 +59,7 @@ from scara.description import JOINT_NAMES
 from scara.validation import as_joint_vector
 
 CONTROLLERS = ("computed_torque", "pd_gravity")
-INTEGRATORS = ("rk4", "semi_implicit_euler")
+INTEGRATORS = ("rk4", "rk4_zoh", "semi_implicit_euler")
 #: Default closed-loop natural frequency [rad/s] and damping ratio of both controllers.
 DEFAULT_NATURAL_FREQUENCY = 50.0
 DEFAULT_DAMPING_RATIO = 1.0
@@ -264,8 +264,10 @@ def simulate(
         raise ValueError(f"controller_robot must have {robot.nq} joints, got {ctrl.nq}")
 
     # Reference on the half-step grid (RK4 needs t_k, t_k + dt/2, t_k + dt).
-    t_half = 0.5 * dt * np.arange(2 * n - 1)
-    q_r, v_r, a_r = _sample_reference(trajectory, t_half, duration, robot.nq)
+    # Reference at the stage times: t_k (held controllers) or t_k, t_k + dt/2 (RK4 evaluates at every stage).
+    stride = 1 if _SCHEMES[integrator].held else 2
+    t_ref = dt / stride * np.arange(stride * (n - 1) + 1)
+    q_r, v_r, a_r = _sample_reference(trajectory, t_ref, duration, robot.nq)
     gains = _as_gains(gains, robot, controller, q_r[0])
     kp, kd = gains.kp, gains.kd
     # Feed-forward part of the control law, precomputed for every stage time.
@@ -285,9 +287,9 @@ def simulate(
         tau=np.clip(rec["tau_cmd"], -limit, limit),
         tau_extra=rec["tau_extra"],
         saturated=np.abs(rec["tau_cmd"]) > limit,
-        q_ref=q_r[::2].copy(),
-        v_ref=v_r[::2].copy(),
-        a_ref=a_r[::2].copy(),
+        q_ref=q_r[::stride].copy(),
+        v_ref=v_r[::stride].copy(),
+        a_ref=a_r[::stride].copy(),
         motor_work=rec["motor_work"],
         extra_work=rec["extra_work"],
         torque_limit=limit,
@@ -310,117 +312,174 @@ def tcp_positions(robot, qs) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- integrators
-# The loops below are written for speed (the Python overhead per NumPy call is ~0.5 µs): the state
-# is one stacked vector x = [q; v], the feed-forward part of the control law is precomputed, and the
-# first pass runs without the saturation; if any motor torque exceeded its limit, the run is
+# One loop serves every integrator. The step's working vector is W = [q, v, c, a_1 … a_S] with
+# c = −K_p q − K_d v (the feedback part of the control law) and a_s the stage accelerations; every
+# stage state [q_s, v_s, c_s] and the next [q, v, c] are one fixed matrix product with W (built from
+# the scheme's coefficients below), so a stage costs one `np.dot(…, out=)`, one controller call
+# (unless held) and one ABA: the Python overhead per NumPy call (~0.3-0.6 µs) is what limits speed.
+# The first pass runs without the saturation; if any motor torque exceeded its limit, the run is
 # repeated with the saturation in the loop (identical results when nothing saturates).
+@dataclass(frozen=True)
+class _Scheme:
+    """Explicit scheme on (q, v): ``v_s = v + h Σ A_sl a_l``, ``q_s = q + h c_s v + h² Σ (A²)_sl a_l``.
+
+    Update ``v⁺ = v + h Σ b_l a_l``, ``q⁺ = q + h v + h² Σ bq_l a_l``; work of stage torques
+    ``h Σ b_s τ_s · (v + h Σ aw_sl a_l)``; ``held``: the controller is evaluated at stage 0 only.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    bq: np.ndarray
+    aw: np.ndarray
+    held: bool
+
+    @property
+    def c(self) -> np.ndarray:
+        return self.A.sum(axis=1)
+
+
+_RK4_A = np.array([[0.0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1.0, 0]])
+_RK4_B = np.array([1.0, 2.0, 2.0, 1.0]) / 6.0
+_SCHEMES = {
+    "rk4": _Scheme(_RK4_A, _RK4_B, _RK4_B @ _RK4_A, _RK4_A, held=False),
+    "rk4_zoh": _Scheme(_RK4_A, _RK4_B, _RK4_B @ _RK4_A, _RK4_A, held=True),
+    # q⁺ = q + h v⁺ = q + h v + h² a; the held torque's work τ·(q⁺ − q) = h τ·v⁺
+    "semi_implicit_euler": _Scheme(np.zeros((1, 1)), np.ones(1), np.ones(1), np.ones((1, 1)), held=True),
+}
+
+
+def _linear_maps(scheme: _Scheme, kp, kd, h: float) -> tuple[list, np.ndarray]:
+    """Return the matrices mapping W to every stage's [q_s, v_s, c_s] and to the next [q, v, c]."""
+    n, S = len(kp), len(scheme.b)
+    eye = np.eye(n)
+
+    def block(cq, cv, ca_q, ca_v):  # rows of [q; v; c] from coefficients of q, v and the a_l
+        zeros = np.zeros((n, n))
+        rows_q = np.hstack([cq * eye, cv * eye, zeros, *[c * eye for c in ca_q]])
+        rows_v = np.hstack([zeros, eye, zeros, *[c * eye for c in ca_v]])
+        return np.vstack([rows_q, rows_v, -kp[:, None] * rows_q - kd[:, None] * rows_v])
+
+    A2 = scheme.A @ scheme.A
+    stages = [block(1.0, h * scheme.c[s], h * h * A2[s], h * scheme.A[s]) for s in range(S)]
+    return stages, block(1.0, h, h * h * scheme.bq, h * scheme.b)
+
+
 def _integrate(integrator, plant, ctrl, controller, ff, kp, kd, limit, extras, q, v, dt, n) -> dict:
-    kernel = _rk4 if integrator == "rk4" else _semi_implicit_euler
-    args = (plant, ctrl, controller, ff, np.hstack([np.diag(kp), np.diag(kd)]), extras, q, v, dt, n)
+    args = (_SCHEMES[integrator], plant, ctrl, controller == "computed_torque", ff, kp, kd, extras, q, v, dt, n)
     with np.errstate(over="ignore", invalid="ignore"):  # a diverging run is reported by simulate()
-        rec = kernel(*args, None)
+        rec = _run(*args, None)
         if np.any(np.abs(rec["stage_tau"]) > limit):
-            rec = kernel(*args, limit)
+            rec = _run(*args, limit)
     return rec
 
 
-def _rk4(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
+def _run(scheme, plant, ctrl, ct, ff, kp, kd, extras, q, v, dt, n, limit) -> dict:
     model, data, cm, cd = plant.model, plant.data, ctrl.model, ctrl.data
-    rnea, aba, gravity, minimum, maximum = pin.rnea, pin.aba, pin.computeGeneralizedGravity, np.minimum, np.maximum
-    nq, ct, steps = plant.nq, controller == "computed_torque", max(n - 1, 1)
-    X = np.empty((n, 2 * nq))  # states at the samples
-    F = np.empty((steps, 4, 2 * nq))  # stage derivatives [v; a]
-    TAU = np.empty((steps, 4, nq))  # stage motor torques (saturated)
-    EXT = np.zeros((steps, 4, nq))  # stage extra torques
-    demand = np.empty((n, nq))  # unsaturated motor torque at the samples
-    weights = np.array([1.0, 2.0, 2.0, 1.0]) * (dt / 6.0)
-    stages = ((0, 0.0, 0.5 * dt), (1, 0.5 * dt, 0.5 * dt), (1, 0.5 * dt, dt), (2, dt, 0.0))
-    ff_rows = list(ff)  # list indexing is cheaper than 2-D array indexing in the loop
-    x = np.concatenate([q, v])
-    for k in range(n - 1):
-        X[k] = x
-        Fk, Tk, Ek, xs = F[k], TAU[k], EXT[k], x
-        for s, (dj, dt_stage, c_next) in enumerate(stages):
-            qs, vs = xs[:nq], xs[nq:]
-            if ct:
-                tau = rnea(cm, cd, qs, vs, ff_rows[2 * k + dj] - G @ xs)
-            else:
-                tau = ff_rows[2 * k + dj] - G @ xs + gravity(cm, cd, qs)
-            if s == 0:
-                demand[k] = tau
-            if limit is not None:
-                minimum(tau, limit, out=tau)
-                maximum(tau, -limit, out=tau)
-            Tk[s] = tau
-            if extras:
-                Ek[s] = _call_extra(extras, k * dt + dt_stage, qs, vs)
-                tau = tau + Ek[s]
-            f = Fk[s]
-            f[:nq] = vs
-            f[nq:] = aba(model, data, qs, vs, tau)
-            if c_next:
-                xs = x + c_next * f
-        x = x + weights @ Fk
-    X[n - 1] = x
-    rec = _finish(
-        X, F[: n - 1, 0, nq:], EXT[: n - 1, 0], demand, x, n, dt, plant, ctrl, controller, ff, G, extras, limit
+    rnea, aba, gravity, minimum, maximum, dot = (
+        pin.rnea,
+        pin.aba,
+        pin.computeGeneralizedGravity,
+        np.minimum,
+        np.maximum,
+        np.dot,
     )
-    velocities = F[: n - 1, :, :nq]
+    nq, S, steps = plant.nq, len(scheme.b), max(n - 1, 1)
+    stride = 1 if scheme.held else 2  # rows of ff per step
+    stage_maps, update = _linear_maps(scheme, kp, kd, dt)
+    W = np.zeros(3 * nq + S * nq)
+    W[:nq], W[nq : 2 * nq] = q, v
+    W[2 * nq : 3 * nq] = -kp * q - kd * v
+    R = np.empty((n, len(W)))  # W at every sample (the a_s of step k in row k)
+    TAU = np.empty((steps, 1 if scheme.held else S, nq))  # motor torques per controller call (saturated)
+    EXT = np.zeros((steps, S, nq))  # extra torques per stage
+    DEM = None if limit is None else np.empty((n, nq))  # unsaturated torque at the samples
+    ff_rows = list(ff)  # list indexing is cheaper than 2-D array indexing in the loop
+    plan = []  # per stage: map (None for stage 0), buffer views q_s, v_s, c_s, output a_s, ref offset, time
+    for s in range(S):
+        buf = W[: 3 * nq] if s == 0 else np.empty(3 * nq)
+        acc = W[(3 + s) * nq : (4 + s) * nq]
+        evaluate = s == 0 or not scheme.held
+        offset = int(round(2 * scheme.c[s]))
+        plan.append(
+            (stage_maps[s] if s else None, buf, buf[:nq], buf[nq : 2 * nq], buf[2 * nq :], acc, evaluate, offset)
+        )
+    W_next = W[: 3 * nq]
+    if limit is None and not extras:
+        _fast_loop(plan, scheme.held, W, W_next, R, TAU, ff_rows, update, model, data, cm, cd, ct, n)
+    else:
+        c_dt = scheme.c * dt
+        for k in range(n - 1):
+            Tk = TAU[k]
+            for s, (mat, buf, qs, vs, cs, acc, evaluate, offset) in enumerate(plan):
+                if mat is not None:
+                    dot(mat, W, out=buf)
+                if evaluate:
+                    u = ff_rows[stride * k + offset] + cs
+                    tau = rnea(cm, cd, qs, vs, u) if ct else u + gravity(cm, cd, qs)
+                    if limit is not None:
+                        if s == 0:
+                            DEM[k] = tau
+                        minimum(tau, limit, out=tau)
+                        maximum(tau, -limit, out=tau)
+                    Tk[s] = tau
+                if extras:
+                    EXT[k, s] = ext = _call_extra(extras, k * dt + c_dt[s], qs, vs)
+                    acc[:] = aba(model, data, qs, vs, tau + ext)
+                else:
+                    acc[:] = aba(model, data, qs, vs, tau)
+            R[k] = W
+            dot(update, R[k], out=W_next)
+    R[n - 1] = W
+    X = R[:, : 2 * nq]
+    demand = DEM if limit is not None else np.vstack([TAU[: n - 1, 0], np.empty((1, nq))])
+    rec = _finish(
+        X, R[: n - 1, 3 * nq : 4 * nq], EXT[: n - 1, 0], demand, n, dt, plant, ctrl, ct, ff, kp, kd, extras, limit
+    )
+    # Work: h Σ_s b_s τ_s · v_s^w with the scheme's work velocities (= τ · Δq for a held torque).
+    accelerations = R[: n - 1, 3 * nq :].reshape(n - 1, S, nq)
+    velocities = X[: n - 1, None, nq:] + dt * np.einsum("sl,kli->ksi", scheme.aw, accelerations)
+    weights = dt * scheme.b
     rec["motor_work"] = _cumulative(np.sum(TAU[: n - 1] * velocities, axis=2) @ weights)
     rec["extra_work"] = _cumulative(np.sum(EXT[: n - 1] * velocities, axis=2) @ weights)
     rec["stage_tau"] = TAU[: n - 1]
     return rec
 
 
-def _semi_implicit_euler(plant, ctrl, controller, ff, G, extras, q, v, dt, n, limit) -> dict:
-    model, data, cm, cd = plant.model, plant.data, ctrl.model, ctrl.data
-    rnea, aba, gravity, minimum, maximum = pin.rnea, pin.aba, pin.computeGeneralizedGravity, np.minimum, np.maximum
-    nq, ct, steps = plant.nq, controller == "computed_torque", max(n - 1, 1)
-    kp, kd = np.diag(G[:, :nq]).copy(), np.diag(G[:, nq:]).copy()
-    Q, V = np.empty((n, nq)), np.empty((n, nq))
-    A, TAU, EXT = np.empty((steps, nq)), np.empty((steps, nq)), np.zeros((steps, nq))
-    demand = None if limit is None else np.empty((n, nq))  # unsaturated torque (= TAU if there is no limit)
-    ff_steps = list(ff[::2])  # list indexing is cheaper than 2-D array indexing in the loop
-    q, v = q.copy(), v.copy()
+def _fast_loop(plan, held, W, W_next, R, TAU, ff_rows, update, model, data, cm, cd, ct, n) -> None:
+    """The loop of :func:`_run` without saturation and extra terms (the common case), fewer branches."""
+    aba, dot, gravity = pin.aba, np.dot, pin.computeGeneralizedGravity
+    law = pin.rnea if ct else (lambda cm, cd, qs, vs, u: u + gravity(cm, cd, qs))
+    _, _, q, v, c, a, _, _ = plan[0]
+    if held:  # one controller call per step, the torque held over the remaining stages
+        rest, TAU0 = [(mat, buf, qs, vs, acc) for mat, buf, qs, vs, _, acc, _, _ in plan[1:]], TAU[:, 0]
+        for k in range(n - 1):
+            TAU0[k] = tau = law(cm, cd, q, v, ff_rows[k] + c)
+            a[:] = aba(model, data, q, v, tau)
+            for mat, buf, qs, vs, acc in rest:
+                dot(mat, W, out=buf)
+                acc[:] = aba(model, data, qs, vs, tau)
+            R[k] = W
+            dot(update, R[k], out=W_next)
+        return
     for k in range(n - 1):
-        Q[k] = q
-        V[k] = v
-        if ct:
-            tau = rnea(cm, cd, q, v, ff_steps[k] - kp * q - kd * v)
-        else:
-            tau = ff_steps[k] - kp * q - kd * v + gravity(cm, cd, q)
-        if limit is not None:
-            demand[k] = tau
-            minimum(tau, limit, out=tau)
-            maximum(tau, -limit, out=tau)
-        TAU[k] = tau
-        if extras:
-            EXT[k] = _call_extra(extras, k * dt, q, v)
-            tau = tau + EXT[k]
-        A[k] = a = aba(model, data, q, v, tau)
-        v = v + dt * a
-        q = q + dt * v
-    Q[n - 1], V[n - 1] = q, v
-    X = np.hstack([Q, V])
-    if limit is None:
-        demand = np.vstack([TAU[: n - 1], np.empty((1, nq))])
-    rec = _finish(X, A[: n - 1], EXT[: n - 1], demand, X[n - 1], n, dt, plant, ctrl, controller, ff, G, extras, limit)
-    # Torques are held over each step, so the work of step k is exactly τ_k · (q_{k+1} − q_k).
-    dq = np.diff(Q, axis=0)
-    rec["motor_work"] = _cumulative(np.sum(TAU[: n - 1] * dq, axis=1))
-    rec["extra_work"] = _cumulative(np.sum(EXT[: n - 1] * dq, axis=1))
-    rec["stage_tau"] = TAU[: n - 1]
-    return rec
+        Tk, k2 = TAU[k], 2 * k
+        for s, (mat, buf, qs, vs, cs, acc, _, offset) in enumerate(plan):
+            if mat is not None:
+                dot(mat, W, out=buf)
+            Tk[s] = tau = law(cm, cd, qs, vs, ff_rows[k2 + offset] + cs)
+            acc[:] = aba(model, data, qs, vs, tau)
+        R[k] = W
+        dot(update, R[k], out=W_next)
 
 
-def _finish(X, a_steps, ext_steps, demand, x, n, dt, plant, ctrl, controller, ff, G, extras, limit) -> dict:
+def _finish(X, a_steps, ext_steps, demand, n, dt, plant, ctrl, ct, ff, kp, kd, extras, limit) -> dict:
     """Evaluate the controller and the dynamics once more at the last sample; return the records."""
     nq = plant.nq
-    q, v = x[:nq].copy(), x[nq:].copy()
-    if controller == "computed_torque":
-        tau = pin.rnea(ctrl.model, ctrl.data, q, v, ff[2 * (n - 1)] - G @ x)
-    else:
-        tau = ff[2 * (n - 1)] - G @ x + pin.computeGeneralizedGravity(ctrl.model, ctrl.data, q)
+    q, v = X[n - 1, :nq].copy(), X[n - 1, nq:].copy()
+    u = ff[-1] - kp * q - kd * v
+    tau = (
+        pin.rnea(ctrl.model, ctrl.data, q, v, u) if ct else u + pin.computeGeneralizedGravity(ctrl.model, ctrl.data, q)
+    )
     demand[n - 1] = tau
     tau = tau if limit is None else np.clip(tau, -limit, limit)
     ext = _call_extra(extras, (n - 1) * dt, q, v) if extras else np.zeros(nq)
@@ -535,80 +594,17 @@ def _sample_reference(trajectory, t, duration: float, nq: int):
     return arrays
 
 
-# --------------------------------------------------------------------------- plots
-_UNITS = ("rad", "rad", "rad", "rad", "m")
-_TORQUE_UNITS = ("N·m", "N·m", "N·m", "N·m", "N")
+# Plots live in scara.simulation_plots; re-exported here (notebooks and reports import them from this module).
+from scara.simulation_plots import plot_joint_torques, plot_tcp_path, plot_tracking_error  # noqa: E402
 
-
-def plot_joint_torques(result: SimulationResult, show_limits: bool = True):
-    """Plot the motor torque of every joint over time (saturation limits dashed); return the figure."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(JOINT_NAMES), 1, figsize=(8, 9), sharex=True)
-    for i, ax in enumerate(axes):
-        ax.plot(result.t, result.tau[:, i], lw=1.2, label="motor")
-        if np.any(result.tau_extra[:, i]):
-            ax.plot(result.t, result.tau_extra[:, i], lw=1.0, label="extra terms")
-        if show_limits and np.isfinite(result.torque_limit[i]):
-            lim = result.torque_limit[i]
-            if np.abs(result.tau[:, i]).max() > 0.3 * lim:
-                ax.axhline(lim, ls="--", c="k", lw=0.8)
-                ax.axhline(-lim, ls="--", c="k", lw=0.8)
-        ax.set_ylabel(f"{JOINT_NAMES[i]} [{_TORQUE_UNITS[i]}]")
-        ax.grid(alpha=0.3)
-    axes[0].set_title(f"joint torques ({result.controller}, {result.integrator}, dt = {result.dt * 1e3:g} ms)")
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("t [s]")
-    fig.tight_layout()
-    return fig
-
-
-def plot_tracking_error(result: SimulationResult):
-    """Plot ``q − q_ref`` per joint (mrad, mm) and the TCP position error (mm); return the figure."""
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(JOINT_NAMES) + 1, 1, figsize=(8, 10), sharex=True)
-    err = result.tracking_error * 1e3
-    for i, ax in enumerate(axes[:-1]):
-        ax.plot(result.t, err[:, i], lw=1.2)
-        ax.set_ylabel(f"{JOINT_NAMES[i]} [m{_UNITS[i]}]")
-        ax.grid(alpha=0.3)
-    axes[-1].plot(result.t, result.tcp_error * 1e3, c="C3", lw=1.2)
-    axes[-1].set_ylabel("|TCP error| [mm]")
-    axes[-1].grid(alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
-    axes[0].set_title(f"tracking error ({result.controller}, {result.integrator})")
-    fig.tight_layout()
-    return fig
-
-
-def plot_tcp_path(result: SimulationResult):
-    """Plot the TCP path in 3-D and in the floor plan (x0–y0), reference dashed; return the figure."""
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(11, 5))
-    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax2 = fig.add_subplot(1, 2, 2)
-    p, r = result.tcp, result.tcp_ref
-    ax3.plot(r[:, 0], r[:, 1], r[:, 2], "k--", lw=1.0, label="reference")
-    ax3.plot(p[:, 0], p[:, 1], p[:, 2], c="C1", lw=2.0, label="simulated")
-    ax3.scatter(*p[0], c="g", s=30, label="start")
-    ax3.scatter(*p[-1], c="r", s=30, label="end")
-    ax3.set_xlabel("x0 [m]")
-    ax3.set_ylabel("y0 [m]")
-    ax3.set_zlabel("z0 [m]")
-    ax3.legend(fontsize=8)
-    ax3.set_title("TCP path, 3-D")
-    ax2.plot(r[:, 0], r[:, 1], "k--", lw=1.0, label="reference")
-    ax2.plot(p[:, 0], p[:, 1], c="C1", lw=2.0, label="simulated")
-    ax2.plot(*p[0, :2], "go")
-    ax2.plot(*p[-1, :2], "ro")
-    ax2.plot(0.0, 0.0, "k+", ms=10)
-    ax2.set_aspect("equal", adjustable="datalim")
-    ax2.set_xlabel("x0 [m]")
-    ax2.set_ylabel("y0 [m]")
-    ax2.grid(alpha=0.3)
-    ax2.legend(fontsize=8)
-    ax2.set_title("TCP path, floor plan (+ = column axis)")
-    fig.tight_layout()
-    return fig
+__all__ = [
+    "Gains",
+    "SimulationResult",
+    "default_gains",
+    "joint_friction",
+    "simulate",
+    "tcp_positions",
+    "plot_joint_torques",
+    "plot_tcp_path",
+    "plot_tracking_error",
+]
