@@ -23,10 +23,22 @@ Integrators (``integrator=``), fixed step ``dt``:
   is evaluated at every stage with the reference at the stage time, i.e. a continuous-time
   controller. Global error O(dt⁴): with the exact model the computed-torque tracking error at
   1 kHz is ~1e-9 rad (tests assert < 1e-6).
-* ``"semi_implicit_euler"``: ``v ← v + dt·a(q, v, τ_k)``, ``q ← q + dt·v`` with the control law
-  evaluated once per step and held (a digital controller at ``1/dt`` with zero-order hold). One
-  ABA per step (about four times cheaper) but first order: the exact-model computed-torque error is
-  of order ``a/(2 K_p)``, i.e. ~1e-3 rad at the default gains.
+* ``"rk4_zoh"``: a digital controller at ``1/dt`` with zero-order hold: the control law is
+  evaluated once per step at ``t_k`` from the sampled state and the reference at ``t_k``, the torque
+  is held over the step, and the plant (ABA, extra terms at every stage) is integrated over the step
+  by RK4: 1 controller call + 4 ABA per step. The plant integration is fourth order (local error
+  O(dt⁵), checked against ``scipy.integrate.solve_ivp`` on the same held torques); the tracking error
+  is that of the sampled controller, first order in ``dt`` (1e-5 … 1e-4 rad at 1 kHz with the exact
+  model and the default gains), not an integration error. About 1.4× faster than ``"rk4"``.
+* ``"semi_implicit_euler"``: ``v ← v + dt·a(q, v, τ_k)``, ``q ← q + dt·v`` with the same held
+  controller as ``"rk4_zoh"`` but one ABA per step (about four times cheaper than ``"rk4"``, the
+  fastest: ~5 µs per step, ~200× real time on the 2-core course machine when unloaded) and first-order integration
+  of the plant: the exact-model computed-torque error is ~1e-4 rad at the default gains.
+
+``"rk4"`` stays the default: its continuous-time controller is the model of the course (``ë + K_d ė
++ K_p e = 0`` holds to 1e-9, the closed-form checks rely on it), whereas a held controller changes the
+closed loop itself (a hold of ``dt`` acts like a delay of ``dt/2``). Use ``"rk4_zoh"`` to study the
+1 kHz digital controller, ``"semi_implicit_euler"`` when speed matters more than accuracy.
 
 The motor work ``W(t) = ∫ τ_motor · v dt`` and the work of the extra terms are integrated with the
 same scheme, so that energy bookkeeping can be checked: ``ΔT + ΔV = W_motor + W_extra``.
@@ -233,8 +245,10 @@ def simulate(
         Extra joint torques added after saturation (see :func:`joint_friction`).
     torque_limit : float, array_like (5,) or None
         Motor saturation ``|τ_i| <= limit_i``, > 0 (``np.inf`` disables); default ``robot.effort_limit``.
-    integrator : {"rk4", "semi_implicit_euler"}
-        See the module docstring.
+    integrator : {"rk4", "rk4_zoh", "semi_implicit_euler"}
+        ``"rk4"``: continuous-time controller, RK4; ``"rk4_zoh"``: controller held over each step
+        (1 kHz digital controller), plant by RK4; ``"semi_implicit_euler"``: held controller, first
+        order. See the module docstring.
     t_final : float or None
         End time [s] (default ``trajectory.duration``), > 0; rounded up to a multiple of ``dt``.
     q0, v0 : array_like (5,) or None

@@ -251,3 +251,105 @@ def test_joint_friction_rejects_bad_coefficients():
 def test_simulate_unstable_gains_raise(robot):
     with pytest.raises(RuntimeError, match="diverged"):
         simulate(robot, QUINTIC, gains=(1e9, 1e5), integrator="semi_implicit_euler", torque_limit=np.inf)
+
+
+# ----------------------------------------------------------------------------- rk4_zoh (held controller)
+def _held_torque_flow(robot, tau):
+    def f(t, x):
+        return np.concatenate([x[5:], pin.aba(robot.model, robot.data, x[:5], x[5:], tau)])
+
+    return f
+
+
+def test_simulate_rk4_zoh_local_error_is_fifth_order(robot):
+    """One step with the torque held: the error against DOP853 (rtol 1e-13) shrinks ~2⁵ = 32× per halving of dt."""
+    from scipy.integrate import solve_ivp
+
+    q0, v0 = np.array([0.3, 0.5, -0.8, 0.2, 0.9]), np.array([2.0, -3.0, 4.0, 5.0, 0.5])
+    errors = []
+    for h in (0.02, 0.01, 0.005):
+        r = simulate(
+            robot, Hold(q0), "pd_gravity", integrator="rk4_zoh", dt=h, t_final=h, q0=q0, v0=v0, torque_limit=np.inf
+        )
+        sol = solve_ivp(
+            _held_torque_flow(robot, r.tau[0]), (0.0, h), np.r_[q0, v0], method="DOP853", rtol=1e-13, atol=1e-13
+        )
+        errors.append(np.abs(np.r_[r.q[1], r.v[1]] - sol.y[:, -1]).max())
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 25.0) & (ratios < 40.0)), (errors, ratios)
+
+
+def test_simulate_rk4_zoh_agrees_with_solve_ivp_on_held_torques(robot):
+    """The whole run re-integrated by solve_ivp (its own state, the recorded torques held per step) agrees to 1e-9."""
+    from scipy.integrate import solve_ivp
+
+    r = simulate(robot, QUINTIC, integrator="rk4_zoh", t_final=0.3, friction=None)
+    x = np.r_[r.q[0], r.v[0]]
+    worst = 0.0
+    for k in range(len(r.t) - 1):
+        sol = solve_ivp(
+            _held_torque_flow(robot, r.tau[k]), (r.t[k], r.t[k + 1]), x, method="DOP853", rtol=1e-12, atol=1e-12
+        )
+        x = sol.y[:, -1]
+        worst = max(worst, np.abs(x - np.r_[r.q[k + 1], r.v[k + 1]]).max())
+    assert worst < 1e-9, worst
+    assert np.abs(r.q[-1] - r.q[0]).max() > 0.05  # the robot moved
+
+
+def test_simulate_rk4_zoh_torque_is_the_law_at_the_samples(robot):
+    """τ_k = RNEA(q_k, v_k, a_ref + K_d ė + K_p e) at t_k (held), and a_k = ABA(q_k, v_k, τ_k)."""
+    r = simulate(robot, QUINTIC, integrator="rk4_zoh", gains=(900.0, 60.0))
+    for k in range(0, len(r.t), 53):
+        q, v = r.q[k], r.v[k]
+        a_cmd = r.a_ref[k] + 60.0 * (r.v_ref[k] - v) + 900.0 * (r.q_ref[k] - q)
+        np.testing.assert_allclose(r.tau[k], robot.inverse_dynamics(q, v, a_cmd), rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(r.a[k], pin.aba(robot.model, robot.data, q, v, r.tau[k]), rtol=1e-12, atol=1e-9)
+
+
+def test_simulate_rk4_zoh_tracking_error_is_the_hold_not_the_integrator(robot):
+    """With the exact model, the held controller's error is first order in the hold period (≈ halves with dt)."""
+    errors = [
+        np.abs(simulate(robot, QUINTIC, integrator="rk4_zoh", dt=dt).tracking_error).max() for dt in (2e-3, 1e-3, 5e-4)
+    ]
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 1.8) & (ratios < 2.2)), ratios
+    assert errors[1] < 1e-4
+    euler = np.abs(simulate(robot, QUINTIC, integrator="semi_implicit_euler").tracking_error).max()
+    assert errors[1] < euler  # same hold, better integration of the plant
+
+
+@pytest.mark.parametrize("friction", [None, joint_friction(viscous=[20.0, 30.0, 10.0, 0.5, 50.0])])
+def test_simulate_rk4_zoh_energy_equals_work(robot, friction):
+    """ΔT + ΔV = τ·Δq summed (held torques) + friction work, to 1e-5 J at 1 ms."""
+    r = simulate(robot, QUINTIC, controller="pd_gravity", integrator="rk4_zoh", friction=friction, t_final=1.2)
+    energy = r.mechanical_energy(robot)
+    assert np.abs(r.motor_work).max() > 50.0
+    assert np.abs((energy - energy[0]) - (r.motor_work + r.extra_work)).max() < 1e-5
+    held_work = np.concatenate([[0.0], np.cumsum(np.sum(r.tau[:-1] * np.diff(r.q, axis=0), axis=1))])
+    np.testing.assert_allclose(r.motor_work, held_work, rtol=1e-12, atol=1e-9)
+
+
+def test_simulate_rk4_zoh_saturation_respected(robot):
+    free = simulate(robot, QUINTIC, torque_limit=np.inf, integrator="rk4_zoh")
+    limit = 0.6 * np.abs(free.tau).max(axis=0)
+    limited = simulate(robot, QUINTIC, torque_limit=limit, integrator="rk4_zoh")
+    assert np.all(np.abs(limited.tau) <= limit * (1 + 1e-12))
+    assert limited.saturated.any() and not free.saturated.any()
+    assert np.abs(limited.tracking_error).max() > 100 * np.abs(free.tracking_error).max()
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "rk4_zoh", "semi_implicit_euler"])
+def test_simulate_fast_and_general_loops_agree(robot, integrator):
+    """A zero extra term forces the general loop; it must reproduce the fast loop bit for bit up to rounding."""
+    fast = simulate(robot, QUINTIC, controller="pd_gravity", integrator=integrator, t_final=0.5)
+    general = simulate(
+        robot,
+        QUINTIC,
+        controller="pd_gravity",
+        integrator=integrator,
+        t_final=0.5,
+        tau_extra=lambda t, q, v: np.zeros(5),
+    )
+    np.testing.assert_allclose(general.q, fast.q, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(general.tau, fast.tau, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(general.motor_work, fast.motor_work, rtol=0, atol=1e-12)
