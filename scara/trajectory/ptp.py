@@ -1,0 +1,259 @@
+"""Multi-axis point-to-point moves: per-joint :class:`MotionLimits`, the synchronised
+:class:`JointTrajectory`, :func:`plan_ptp` and the course move of task 9, :func:`course_move`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara.description import JOINT_NAMES, JOINT_UNITS, N_JOINTS, ScaraParameters
+from scara.trajectory.planning import _seven_phase_profile
+from scara.trajectory.profile import _positive
+from scara.trajectory.ruckig_wrapper import _profile_from_ruckig, ruckig_trajectory
+from scara.validation import as_joint_vector
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Per-joint motion limits (symmetric), checked on construction.
+
+    Attributes
+    ----------
+    v_max, a_max, j_max : tuple of float, length n, or float (the same for every joint)
+        [rad/s or m/s], [rad/s² or m/s²], [rad/s³ or m/s³]; finite and > 0.
+
+    Examples
+    --------
+    >>> MotionLimits.from_params().j_max
+    (50.0, 50.0, 50.0, 50.0, 20.0)
+    >>> MotionLimits(1.0, 2.0, [3.0, 0.0])
+    Traceback (most recent call last):
+    ...
+    ValueError: limits.j_max[1] must be finite and > 0, got 0.0
+    """
+
+    v_max: tuple[float, ...] | float
+    a_max: tuple[float, ...] | float
+    j_max: tuple[float, ...] | float
+
+    def __post_init__(self):
+        for key in ("v_max", "a_max", "j_max"):
+            value = getattr(self, key)
+            if np.ndim(value) == 0:
+                object.__setattr__(self, key, _positive(value, f"limits.{key}"))
+                continue
+            try:
+                values = [float(x) for x in np.asarray(value, dtype=float).ravel()]
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"limits.{key} must be a number or a sequence of numbers, got {value!r}") from exc
+            names = JOINT_NAMES if len(values) == N_JOINTS else tuple(str(i) for i in range(len(values)))
+            for name, x in zip(names, values):
+                _positive(x, f"limits.{key}[{name}]")
+            object.__setattr__(self, key, tuple(values))
+
+    @classmethod
+    def from_params(cls, params: ScaraParameters | None = None) -> MotionLimits:
+        """Return the course limits of spec task 9 (``ScaraParameters.v_max/a_max/j_max``)."""
+        p = params or ScaraParameters()
+        return cls(tuple(p.v_max), tuple(p.a_max), tuple(p.j_max))
+
+    def for_joints(self, n: int) -> MotionLimits:
+        """Return the limits with every field a tuple of length ``n`` (scalars repeated)."""
+        out = {}
+        for key in ("v_max", "a_max", "j_max"):
+            value = getattr(self, key)
+            if isinstance(value, float):
+                value = (value,) * n
+            elif len(value) != n:
+                raise ValueError(f"limits.{key} must have {n} entries (one per joint), got {len(value)}")
+            out[key] = value
+        return MotionLimits(**out)
+
+
+_COURSE_LIMITS = MotionLimits.from_params()
+
+
+def _as_limits(limits, n: int) -> MotionLimits:
+    if limits is None:
+        if n != N_JOINTS:
+            raise ValueError(f"limits must be given for {n} joints (the default course limits are for 5)")
+        return _COURSE_LIMITS
+    if isinstance(limits, dict):
+        missing = {"v_max", "a_max", "j_max"} - set(limits)
+        if missing:
+            raise ValueError(f"limits must have keys v_max, a_max, j_max; missing {sorted(missing)}")
+        limits = MotionLimits(limits["v_max"], limits["a_max"], limits["j_max"])
+    elif not isinstance(limits, MotionLimits):
+        raise ValueError(f"limits must be None, a MotionLimits or a dict with v_max, a_max, j_max; got {limits!r}")
+    if isinstance(limits.v_max, tuple) and isinstance(limits.a_max, tuple) and isinstance(limits.j_max, tuple):
+        if len(limits.v_max) == len(limits.a_max) == len(limits.j_max) == n:
+            return limits
+    return limits.for_joints(n)
+
+
+class JointTrajectory:
+    """A time-synchronised multi-joint rest-to-rest trajectory: one :class:`Profile` per joint.
+
+    Attributes
+    ----------
+    q_start, q_goal : ndarray, shape (n,)
+    profiles : tuple of Profile
+        Per joint, positions relative to ``q_start``.
+    duration : float, [s]
+        Common duration; every joint finishes at it.
+    limits : MotionLimits
+    method : str
+        ``"seven_phase"`` (this package) or ``"ruckig"``.
+    minimum_durations : ndarray, shape (n,), [s]
+        Each joint's own minimum duration (before synchronisation).
+    ruckig_trajectory : ruckig.Trajectory or None
+        The library's object when ``method == "ruckig"``.
+    """
+
+    def __init__(self, q_start, q_goal, profiles, limits, method, minimum_durations, ruckig_trajectory=None):
+        self.q_start = np.asarray(q_start, dtype=float)
+        self.q_goal = np.asarray(q_goal, dtype=float)
+        self.profiles = tuple(profiles)
+        self.limits = limits
+        self.method = method
+        self.minimum_durations = np.asarray(minimum_durations, dtype=float)
+        self.ruckig_trajectory = ruckig_trajectory
+        self.duration = max((p.duration for p in self.profiles), default=0.0)
+        self.joint_names = JOINT_NAMES if len(self.q_start) == N_JOINTS else tuple(f"q{i}" for i in range(len(q_start)))
+
+    def __repr__(self) -> str:
+        return f"JointTrajectory(method={self.method!r}, duration={self.duration:.6g} s, joints={len(self.q_start)})"
+
+    @property
+    def phase_boundaries(self) -> np.ndarray:
+        """Phase boundary times per joint, shape (n, 8), [s] (row i: 0, ends of phases 1..7)."""
+        return np.stack([p.boundaries for p in self.profiles])
+
+    def sample_with_jerk(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(q, v, a, j)``; for scalar ``t`` shapes (n,), for ``t`` of shape (m,) shapes (m, n)."""
+        t_arr = np.asarray(t, dtype=float)
+        if t_arr.ndim > 1:
+            raise ValueError(f"t must be a scalar or have shape (m,), got shape {t_arr.shape}")
+        cols = [p.sample(t_arr) for p in self.profiles]
+        q, v, a, j = (np.stack([c[k] for c in cols], axis=-1) for k in range(4))
+        return q + self.q_start, v, a, j
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(q, v, a)`` at ``t`` [s]: shapes (n,) for scalar ``t``, (m, n) for ``t`` of shape (m,)."""
+        q, v, a, _ = self.sample_with_jerk(t)
+        return q, v, a
+
+    def jerk(self, t) -> np.ndarray:
+        """Return the joint jerks at ``t`` [s], shape (n,) or (m, n)."""
+        return self.sample_with_jerk(t)[3]
+
+    def plot(self, n_samples: int = 600):
+        """Return a matplotlib figure: rows position, velocity, acceleration, jerk; one column per joint.
+
+        Phase boundaries are dotted vertical lines, the limits ``±v_max, ±a_max, ±j_max`` dashed.
+        """
+        import matplotlib.pyplot as plt
+
+        t = np.linspace(0.0, self.duration, n_samples)
+        data = self.sample_with_jerk(t)
+        n = len(self.q_start)
+        fig, axes = plt.subplots(4, n, figsize=(2.6 * n + 1, 8), sharex=True, squeeze=False)
+        units = JOINT_UNITS if n == N_JOINTS else ("",) * n
+        bounds = (None, self.limits.v_max, self.limits.a_max, self.limits.j_max)
+        for i in range(n):
+            for row, (label, power) in enumerate((("q", ""), ("v", "/s"), ("a", "/s²"), ("j", "/s³"))):
+                ax = axes[row, i]
+                ax.plot(t, data[row][:, i], lw=1.4)
+                for tb in np.unique(self.profiles[i].boundaries):
+                    ax.axvline(tb, color="0.6", ls=":", lw=0.8)
+                if bounds[row] is not None:
+                    for sign in (-1, 1):
+                        ax.axhline(sign * bounds[row][i], color="tab:red", ls="--", lw=0.8, alpha=0.5)
+                ax.grid(alpha=0.3)
+                ax.set_ylabel(f"{label} [{units[i]}{power}]")
+                if row == 0:
+                    ax.set_title(self.joint_names[i])
+                if row == 3:
+                    ax.set_xlabel("t [s]")
+        fig.suptitle(f"PTP ({self.method}), duration {self.duration:.4f} s; dotted: phase boundaries, dashed: limits")
+        fig.tight_layout()
+        return fig
+
+
+def _plan_seven_phase(q_start, q_goal, limits: MotionLimits) -> JointTrajectory:
+    # inputs are checked already: plan with the unchecked core, the slowest joint keeps its profile
+    per_joint = list(zip((q_goal - q_start).tolist(), limits.v_max, limits.a_max, limits.j_max))
+    mins = [_seven_phase_profile(d, v, a, j, None) for d, v, a, j in per_joint]
+    T = max(p.duration for p in mins)
+    profiles = [m if m.duration == T else _seven_phase_profile(*pj, T) for m, pj in zip(mins, per_joint)]
+    return JointTrajectory(q_start, q_goal, profiles, limits, "seven_phase", [p.duration for p in mins])
+
+
+def _plan_ruckig(q_start, q_goal, limits: MotionLimits) -> JointTrajectory:
+    traj = ruckig_trajectory(q_start, q_goal, limits)
+    profiles = [_profile_from_ruckig(prof, limits, i) for i, prof in enumerate(traj.profiles[0])]
+    return JointTrajectory(q_start, q_goal, profiles, limits, "ruckig", traj.independent_min_durations, traj)
+
+
+def plan_ptp(q_start, q_goal, limits=None, method: str = "seven_phase") -> JointTrajectory:
+    """Return a time-synchronised jerk-limited rest-to-rest move from ``q_start`` to ``q_goal``.
+
+    Every joint gets a seven-phase profile; the common duration is the largest of the joints'
+    minimum durations and the faster joints are stretched to it (lower peak velocity, same
+    ``a_max``, ``j_max``; see :mod:`scara.trajectory`). With ``method="ruckig"`` the library plans
+    the same move (its profiles are stored per joint; ``ruckig_trajectory`` keeps its object).
+
+    Parameters
+    ----------
+    q_start, q_goal : array_like, shape (n,), [rad, rad, rad, rad, m] for the course robot
+    limits : MotionLimits, dict with keys ``v_max, a_max, j_max`` (scalars or shape (n,)), or None
+        ``None``: the course limits of task 9 (``ScaraParameters``), n must be 5.
+    method : {"seven_phase", "ruckig"}
+        Our implementation or the Ruckig library (time synchronisation).
+
+    Returns
+    -------
+    JointTrajectory
+
+    Examples
+    --------
+    >>> traj = plan_ptp([0, 0, 0, 0, 0.7], [1.0, 0.5, -1.0, 0.2, 0.9])
+    >>> round(traj.duration, 6), traj.profiles[0].case
+    (1.0, 'both_limits_reached')
+    >>> q, v, a = traj.sample([0.0, traj.duration])
+    >>> q.shape, np.allclose(q[1], [1.0, 0.5, -1.0, 0.2, 0.9])
+    ((2, 5), True)
+    """
+    if method not in ("seven_phase", "ruckig"):
+        raise ValueError(f"method must be 'seven_phase' or 'ruckig', got {method!r}")
+    qs = np.asarray(q_start, dtype=float) if np.ndim(q_start) == 1 else None
+    n = N_JOINTS if qs is None else len(qs)
+    q_start = as_joint_vector(q_start, "q_start", n=n)
+    q_goal = as_joint_vector(q_goal, "q_goal", n=n)
+    limits = _as_limits(limits, n)
+    if method == "ruckig":
+        return _plan_ruckig(q_start, q_goal, limits)
+    return _plan_seven_phase(q_start, q_goal, limits)
+
+
+def course_move(method: str = "seven_phase", robot=None) -> JointTrajectory:
+    """Return the course move of task 9: home pose (h3 = 0.700 m) to the task-3 IK pose (first solution).
+
+    Parameters
+    ----------
+    method : {"seven_phase", "ruckig"}
+    robot : Robot or None
+        Defaults to :func:`scara.load_robot`.
+    """
+    from scara.description import home_configuration, task3_pose
+
+    if robot is None:
+        from scara.robot import load_robot
+
+        robot = load_robot()
+    solutions = robot.ik(task3_pose())
+    if len(solutions) == 0:
+        raise RuntimeError("the task-3 pose has no IK solution within the joint limits")
+    q_goal = np.asarray(solutions[0], dtype=float)
+    return plan_ptp(home_configuration(0.700), q_goal, MotionLimits.from_params(robot.params), method=method)
