@@ -68,6 +68,7 @@ import numpy as np
 import pinocchio as pin
 
 from scara.description import JOINT_NAMES
+from scara.simulation_plots import plot_joint_torques, plot_tcp_path, plot_tracking_error  # noqa: F401 (re-exported)
 from scara.validation import as_joint_vector
 
 CONTROLLERS = ("computed_torque", "pd_gravity")
@@ -389,14 +390,7 @@ def _integrate(integrator, plant, ctrl, controller, ff, kp, kd, limit, extras, q
 
 def _run(scheme, plant, ctrl, ct, ff, kp, kd, extras, q, v, dt, n, limit) -> dict:
     model, data, cm, cd = plant.model, plant.data, ctrl.model, ctrl.data
-    rnea, aba, gravity, minimum, maximum, dot = (
-        pin.rnea,
-        pin.aba,
-        pin.computeGeneralizedGravity,
-        np.minimum,
-        np.maximum,
-        np.dot,
-    )
+    rnea, aba, gravity, dot = pin.rnea, pin.aba, pin.computeGeneralizedGravity, np.dot
     nq, S, steps = plant.nq, len(scheme.b), max(n - 1, 1)
     stride = 1 if scheme.held else 2  # rows of ff per step
     stage_maps, update = _linear_maps(scheme, kp, kd, dt)
@@ -408,7 +402,7 @@ def _run(scheme, plant, ctrl, ct, ff, kp, kd, extras, q, v, dt, n, limit) -> dic
     EXT = np.zeros((steps, S, nq))  # extra torques per stage
     DEM = None if limit is None else np.empty((n, nq))  # unsaturated torque at the samples
     ff_rows = list(ff)  # list indexing is cheaper than 2-D array indexing in the loop
-    plan = []  # per stage: map (None for stage 0), buffer views q_s, v_s, c_s, output a_s, ref offset, time
+    plan = []  # per stage: map (None: stage 0 is W itself), buffer, its views q_s v_s c_s, a_s, evaluate?, ref offset
     for s in range(S):
         buf = W[: 3 * nq] if s == 0 else np.empty(3 * nq)
         acc = W[(3 + s) * nq : (4 + s) * nq]
@@ -433,8 +427,8 @@ def _run(scheme, plant, ctrl, ct, ff, kp, kd, extras, q, v, dt, n, limit) -> dic
                     if limit is not None:
                         if s == 0:
                             DEM[k] = tau
-                        minimum(tau, limit, out=tau)
-                        maximum(tau, -limit, out=tau)
+                        np.minimum(tau, limit, out=tau)
+                        np.maximum(tau, -limit, out=tau)
                     Tk[s] = tau
                 if extras:
                     EXT[k, s] = ext = _call_extra(extras, k * dt + c_dt[s], qs, vs)
@@ -606,19 +600,3 @@ def _sample_reference(trajectory, t, duration: float, nq: int):
         if arr.shape != (len(t), nq) or not np.all(np.isfinite(arr)):
             raise ValueError(f"trajectory.sample(t) must return finite {name} of shape ({len(t)}, {nq})")
     return arrays
-
-
-# Plots live in scara.simulation_plots; re-exported here (notebooks and reports import them from this module).
-from scara.simulation_plots import plot_joint_torques, plot_tcp_path, plot_tracking_error  # noqa: E402
-
-__all__ = [
-    "Gains",
-    "SimulationResult",
-    "default_gains",
-    "joint_friction",
-    "simulate",
-    "tcp_positions",
-    "plot_joint_torques",
-    "plot_tcp_path",
-    "plot_tracking_error",
-]
