@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import math
 
-from scara.trajectory.profile import _REL_TOL, CASE_ZERO_DISTANCE, Profile, _case_from_limits_reached, _positive
+from scara.trajectory.profile import _REL_TOL, CASE_ZERO_DISTANCE, Profile, _case_from_limits_reached
+from scara.validation import require_positive
 
 
 def _durations_from_peak_velocity(distance: float, v: float, a_max: float, j_max: float) -> tuple[float, float, float]:
@@ -103,10 +104,10 @@ def seven_phase_profile(distance, v_max, a_max, j_max, duration=None) -> Profile
         raise ValueError(f"distance must be a number, got {distance!r}") from exc
     if not math.isfinite(d):
         raise ValueError(f"distance must be finite, got {distance!r}")
-    v_max = _positive(v_max, "v_max")
-    a_max = _positive(a_max, "a_max")
-    j_max = _positive(j_max, "j_max")
-    T = None if duration is None else _positive(duration, "duration", allow_zero=True)
+    v_max = require_positive(v_max, "v_max")
+    a_max = require_positive(a_max, "a_max")
+    j_max = require_positive(j_max, "j_max")
+    T = None if duration is None else require_positive(duration, "duration", allow_zero=True)
     return _seven_phase_profile(d, v_max, a_max, j_max, T)
 
 

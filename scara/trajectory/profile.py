@@ -3,10 +3,11 @@
 
 from __future__ import annotations
 
-import math
 from functools import cached_property
 
 import numpy as np
+
+from scara.validation import require_positive
 
 CASE_BOTH_LIMITS_REACHED = "both_limits_reached"
 CASE_A_MAX_NOT_REACHED = "a_max_not_reached"
@@ -36,18 +37,6 @@ _CASE_FROM_FLAGS = {
 def _case_from_limits_reached(a_max_reached: bool, v_max_reached: bool) -> str:
     """Return the case name of the course's analysis from the two flags."""
     return _CASE_FROM_FLAGS[(a_max_reached, v_max_reached)]
-
-
-def _positive(value, name: str, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float if finite and > 0 (>= 0), else raise ``ValueError`` naming ``name``."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a number, got {value!r}") from exc
-    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be finite and {bound}, got {value!r}")
-    return x
 
 
 def _read_only(arr: np.ndarray) -> np.ndarray:
@@ -226,9 +215,9 @@ def profile_from_phases(durations, jerks, v_max=None, a_max=None, j_max=None) ->
             f"acceleration {state[2, -1]:.3g} (check the signs of jerks)"
         )
     distance = float(state[0, -1])
-    v_max = peak_v if v_max is None else _positive(v_max, "v_max")
-    a_max = peak_a if a_max is None else _positive(a_max, "a_max")
-    j_max = peak_j if j_max is None else _positive(j_max, "j_max")
+    v_max = peak_v if v_max is None else require_positive(v_max, "v_max")
+    a_max = peak_a if a_max is None else require_positive(a_max, "a_max")
+    j_max = peak_j if j_max is None else require_positive(j_max, "j_max")
     if distance == 0:
         case = CASE_ZERO_DISTANCE
     else:

@@ -9,9 +9,8 @@ import numpy as np
 
 from scara.description import JOINT_NAMES, JOINT_UNITS, N_JOINTS, ScaraParameters
 from scara.trajectory.planning import _seven_phase_profile
-from scara.trajectory.profile import _positive
 from scara.trajectory.ruckig_wrapper import _profile_from_ruckig, ruckig_trajectory
-from scara.validation import as_joint_vector
+from scara.validation import as_joint_vector, require_positive
 
 
 @dataclass(frozen=True)
@@ -41,7 +40,7 @@ class MotionLimits:
         for key in ("v_max", "a_max", "j_max"):
             value = getattr(self, key)
             if np.ndim(value) == 0:
-                object.__setattr__(self, key, _positive(value, f"limits.{key}"))
+                object.__setattr__(self, key, require_positive(value, f"limits.{key}"))
                 continue
             try:
                 values = [float(x) for x in np.asarray(value, dtype=float).ravel()]
@@ -49,7 +48,7 @@ class MotionLimits:
                 raise ValueError(f"limits.{key} must be a number or a sequence of numbers, got {value!r}") from exc
             names = JOINT_NAMES if len(values) == N_JOINTS else tuple(str(i) for i in range(len(values)))
             for name, x in zip(names, values):
-                _positive(x, f"limits.{key}[{name}]")
+                require_positive(x, f"limits.{key}[{name}]")
             object.__setattr__(self, key, tuple(values))
 
     @classmethod
