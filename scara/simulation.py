@@ -445,7 +445,7 @@ def _run(scheme, plant, ctrl, ct, ff, kp, kd, extras, q, v, dt, n, limit) -> dic
     )
     # Work: h Σ_s b_s τ_s · v_s^w with the scheme's work velocities (= τ · Δq for a held torque).
     accelerations = R[: n - 1, 3 * nq :].reshape(n - 1, S, nq)
-    velocities = X[: n - 1, None, nq:] + dt * np.einsum("sl,kli->ksi", scheme.aw, accelerations)
+    velocities = X[: n - 1, None, nq:] + dt * np.matmul(scheme.aw, accelerations)
     weights = dt * scheme.b
     rec["motor_work"] = _cumulative(np.sum(TAU[: n - 1] * velocities, axis=2) @ weights)
     rec["extra_work"] = _cumulative(np.sum(EXT[: n - 1] * velocities, axis=2) @ weights)
