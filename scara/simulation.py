@@ -69,7 +69,7 @@ import pinocchio as pin
 
 from scara.description import JOINT_NAMES
 from scara.simulation_plots import plot_joint_torques, plot_tcp_path, plot_tracking_error  # noqa: F401 (re-exported)
-from scara.validation import as_joint_vector
+from scara.validation import as_joint_vector, require_positive
 
 CONTROLLERS = ("computed_torque", "pd_gravity")
 INTEGRATORS = ("rk4", "rk4_zoh", "semi_implicit_euler")
@@ -133,7 +133,7 @@ def joint_friction(viscous=0.0, coulomb=0.0, smoothing_velocity: float = 1e-3) -
     """
     b = _nonnegative_vector(viscous, "viscous")
     c = _nonnegative_vector(coulomb, "coulomb")
-    eps = _positive(smoothing_velocity, "smoothing_velocity")
+    eps = require_positive(smoothing_velocity, "smoothing_velocity")
 
     def friction(t, q, v):
         return -b * v - c * np.tanh(v / eps)
@@ -264,9 +264,9 @@ def simulate(
     wall_start = time.perf_counter()
     controller = _check_choice(controller, "controller", CONTROLLERS)
     integrator = _check_choice(integrator, "integrator", INTEGRATORS)
-    dt = _positive(dt, "dt")
+    dt = require_positive(dt, "dt")
     duration = _trajectory_duration(trajectory)
-    t_final = duration if t_final is None else _positive(t_final, "t_final")
+    t_final = duration if t_final is None else require_positive(t_final, "t_final")
     if t_final <= 0.0:
         raise ValueError("t_final must be > 0 (the trajectory has zero duration; pass t_final)")
     if t_final / dt > 5e7:
@@ -520,16 +520,6 @@ def _check_choice(value, name: str, allowed: tuple) -> str:
     if value not in allowed:
         raise ValueError(f"{name} must be one of {', '.join(repr(a) for a in allowed)}; got {value!r}")
     return value
-
-
-def _positive(value, name: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}") from exc
-    if not np.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return x
 
 
 def _nonnegative_vector(value, name: str, n: int = len(JOINT_NAMES)) -> np.ndarray:
