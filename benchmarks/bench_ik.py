@@ -3,14 +3,22 @@
 Poses come from the FK of random joint vectors within the limits (half with a vertical quill,
 phi1 = 0, the usual SCARA case with two elbow branches; half with a tilted tool axis). Rows:
 
-* ``closed form`` — ``Robot.ik`` per pose: every branch, each checked with Pinocchio's FK inside;
+* ``closed form`` — ``scara.ik.inverse_kinematics(robot, T)`` per pose: every branch, each
+  checked with Pinocchio's FK inside (and ``Robot.ik``, the same through the method);
 * ``Pinocchio DLS`` — damped least squares on ``log6`` of the pose error (the Pinocchio IK
-  example, frame Jacobian and ``Jlog6``), joint limits by clipping, from the middle of the joint
-  ranges, stopping at ``‖log6‖ < 1e-10`` or after the iteration budget; one branch per pose;
-* ``batch closed form`` — ``inverse_kinematics_batch`` on all poses at once.
+  example: LOCAL frame Jacobian, ``Jlog6``, damping 1e-12, full step), joint limits by clipping
+  (phi4 wrapped into its full turn), stopping at ``‖log6‖ < 1e-10``; one branch per pose.
+  Initial guess: the middle of the joint ranges; if that start does not converge within 200
+  iterations (or ends outside the limits), up to 10 restarts from uniform random joint vectors
+  within the limits (seeded per pose). The loop has no avoidable overhead (constants hoisted,
+  one FK per iteration shared by the error and the Jacobian), so the ratio is not flattered;
+* ``batch closed form`` — ``inverse_kinematics_batch`` on many poses at once.
 
-Success: a solution within the limits whose pose error is below 1e-9 (closed form, checked again
-here with the DH product) or whose ``‖log6‖ < 1e-10`` (DLS). Aim (issue 3): ≥ 20× faster, 100 %.
+Timing: the solvers alternate pose by pose (the machine may be shared) and each pose is solved
+``repeats`` times; its time is the fastest repeat, for every solver alike. Success: at least one
+solution within the limits whose pose error is below 1e-9 (closed form; checked again here with
+the DH product, independent of Pinocchio) or ``‖log6‖ < 1e-10`` within the limits and a DH pose
+error below 1e-9 (DLS). Aim (issue 3): ≥ 20× faster per pose, 100 % success.
 
 Run: ``python benchmarks/run_all.py --quick ik``.
 """
@@ -23,76 +31,95 @@ import numpy as np
 import pinocchio as pin
 
 from scara.dh import dh_fk
-from scara.ik import inverse_kinematics_batch, pose_errors, tcp_poses_from_joints
+from scara.ik import inverse_kinematics, inverse_kinematics_batch, pose_errors, tcp_poses_from_joints
 from scara.robot import load_robot
 
-
-def dls_ik(robot, oMdes: pin.SE3, q0, eps: float = 1e-10, it_max: int = 200, damp: float = 1e-12):
-    """Return ``(q, success, iterations)`` of damped least squares on log6 (Pinocchio's example).
-
-    Joints with a full-turn range (phi4) are wrapped into it, the others clipped to their limits.
-    """
-    model, data, fid = robot.model, robot.data, robot.tcp_frame_id
-    full_turn = (robot.upper - robot.lower) >= 2 * np.pi - 1e-9
-    q = q0.copy()
-    for i in range(it_max):
-        pin.framesForwardKinematics(model, data, q)
-        iMd = data.oMf[fid].actInv(oMdes)
-        err = pin.log6(iMd).vector
-        if np.linalg.norm(err) < eps:
-            return q, robot.within_limits(q, tol=1e-12), i
-        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
-        J = -pin.Jlog6(iMd.inverse()) @ J
-        v = -J.T @ np.linalg.solve(J @ J.T + damp * np.eye(6), err)
-        q = pin.integrate(model, q, v)
-        q[full_turn] = robot.lower[full_turn] + np.mod(q[full_turn] - robot.lower[full_turn], 2 * np.pi)
-        q = np.clip(q, robot.lower, robot.upper)
-    return q, False, it_max
+DLS_EPS = 1e-10
+DLS_IT_MAX = 200
+DLS_RESTARTS = 10
+DLS_DAMP = 1e-12
 
 
-def dls_ik_with_restarts(robot, oMdes: pin.SE3, rng, restarts: int = 10):
-    """DLS from the middle of the joint ranges, then from up to ``restarts`` random starts."""
-    q0 = 0.5 * (robot.lower + robot.upper)
-    total = 0
-    for k in range(restarts + 1):
-        q, ok, it = dls_ik(robot, oMdes, q0)
-        total += it
-        if ok:
-            return q, True, total, k
-        q0 = rng.uniform(robot.lower, robot.upper)
-    return q, False, total, restarts
+class DLS:
+    """Damped least squares on log6 (Pinocchio's IK example) with the robot's constants hoisted."""
+
+    def __init__(self, robot, eps: float = DLS_EPS, it_max: int = DLS_IT_MAX, damp: float = DLS_DAMP):
+        self.robot, self.eps2, self.it_max = robot, eps * eps, it_max
+        self.model, self.data, self.fid = robot.model, robot.data, robot.tcp_frame_id
+        self.lower, self.upper = robot.lower.copy(), robot.upper.copy()
+        self.wrap = np.flatnonzero((robot.upper - robot.lower) >= 2 * np.pi - 1e-9)  # phi4: full turn
+        self.damp_eye = damp * np.eye(6)
+        self.mid = 0.5 * (robot.lower + robot.upper)
+
+    def solve_from(self, oMdes: pin.SE3, q0: np.ndarray):
+        """Return ``(q, success, iterations)`` from one initial guess."""
+        model, data, fid, lower, upper, wrap = self.model, self.data, self.fid, self.lower, self.upper, self.wrap
+        q = q0.copy()
+        for i in range(self.it_max):
+            pin.computeJointJacobians(model, data, q)  # forward kinematics and joint Jacobians
+            iMd = pin.updateFramePlacement(model, data, fid).actInv(oMdes)
+            err = pin.log6(iMd).vector
+            if err @ err < self.eps2:
+                return q, bool(np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12)), i
+            J = -pin.Jlog6(iMd.inverse()) @ pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            v = -J.T @ np.linalg.solve(J @ J.T + self.damp_eye, err)
+            q = pin.integrate(model, q, v)
+            q[wrap] = lower[wrap] + np.mod(q[wrap] - lower[wrap], 2 * np.pi)
+            np.clip(q, lower, upper, out=q)
+        return q, False, self.it_max
+
+    def __call__(self, T: np.ndarray, seed: int, restarts: int = DLS_RESTARTS):
+        """Return ``(q, success, total iterations, restarts used)`` for pose ``T`` (4, 4)."""
+        oMdes = pin.SE3(T)
+        rng = None
+        q0, total = self.mid, 0
+        for k in range(restarts + 1):
+            q, ok, it = self.solve_from(oMdes, q0)
+            total += it
+            if ok:
+                return q, True, total, k
+            rng = rng or np.random.default_rng([1, seed])
+            q0 = rng.uniform(self.lower, self.upper)
+        return q, False, total, restarts
+
+
+def _fastest(f, repeats: int):
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t0)
+    return out, best
 
 
 def main(quick: bool = False) -> None:
     robot = load_robot()
-    n = 200 if quick else 2000
+    n, repeats = (200, 3) if quick else (1000, 3)
     rng = np.random.default_rng(0)
     qs = rng.uniform(robot.lower, robot.upper, (n, 5))
     qs[: n // 2, 1] = 0.0
     Ts = tcp_poses_from_joints(qs, robot.params)
+    dls = DLS(robot)
+    for T in Ts[:5]:  # warm-up (per-robot caches, first calls)
+        inverse_kinematics(robot, T), robot.ik(T), dls(T, 0)
 
-    closed, times_closed = [], []
-    for T in Ts:
-        t0 = time.perf_counter()
-        closed.append(robot.ik(T))
-        times_closed.append(time.perf_counter() - t0)
-    t_closed = float(np.mean(times_closed))
-    ok_closed = [
-        bool(sols) and all(robot.within_limits(q) and pose_errors(dh_fk(q), T) < 1e-9 for q in sols)
-        for sols, T in zip(closed, Ts)
-    ]
-    n_branches = sum(len(s) for s in closed)
+    closed, dls_out = [], []
+    t_closed, t_method, t_dls = np.empty(n), np.empty(n), np.empty(n)
+    for i, T in enumerate(Ts):  # alternate the solvers pose by pose
+        sols, t_closed[i] = _fastest(lambda T=T: inverse_kinematics(robot, T), repeats)
+        _, t_method[i] = _fastest(lambda T=T: robot.ik(T), repeats)
+        res, t_dls[i] = _fastest(lambda T=T, i=i: dls(T, i), repeats)
+        closed.append(sols)
+        dls_out.append(res)
 
-    rng_dls = np.random.default_rng(1)
-    dls, times_dls = [], []
-    for T in Ts:
-        t0 = time.perf_counter()
-        dls.append(dls_ik_with_restarts(robot, pin.SE3(T), rng_dls))
-        times_dls.append(time.perf_counter() - t0)
-    t_dls = float(np.mean(times_dls))
-    ok_dls = [s for _, s, _, _ in dls]
-    iters = np.array([i for _, _, i, _ in dls])
-    restarts = np.array([k for *_, k in dls])
+    def good(q, T) -> bool:
+        return robot.within_limits(q) and pose_errors(dh_fk(q), T) < 1e-9
+
+    ok_closed = [bool(sols) and all(good(q, T) for q in sols) for sols, T in zip(closed, Ts)]
+    ok_dls = [s and good(q, T) for (q, s, _, _), T in zip(dls_out, Ts)]
+    iters = np.array([it for _, _, it, _ in dls_out])
+    restarts = np.array([k for *_, k in dls_out])
+    n_sols = np.array([len(s) for s in closed])
 
     m = 20_000 if quick else 200_000
     Tb = tcp_poses_from_joints(rng.uniform(robot.lower, robot.upper, (m, 5)), robot.params)
@@ -100,38 +127,53 @@ def main(quick: bool = False) -> None:
     res = inverse_kinematics_batch(robot, Tb)
     t_batch = (time.perf_counter() - t0) / m
 
-    print(f"{n} random reachable poses ({n // 2} with a vertical quill), same poses for both solvers")
-    print(f"{'solver':<24} {'mean/pose':>12} {'median':>11} {'success':>9} {'solutions':>10}  note")
+    print(
+        f"{n} random reachable poses ({n // 2} with a vertical quill), the same poses for every solver; "
+        f"time per pose = fastest of {repeats} repeats, solvers alternating pose by pose"
+    )
+    print(
+        f"DLS: start from the middle of the joint ranges, then up to {DLS_RESTARTS} restarts from random joint "
+        f"vectors; {DLS_IT_MAX} iterations per start, damping {DLS_DAMP:g}, full step, stop at ‖log6‖ < {DLS_EPS:g}"
+    )
+    print(f"{'solver':<28} {'mean/pose':>12} {'median':>11} {'success':>9} {'solutions':>10}  note")
     rows = [
         (
-            "closed form (Robot.ik)",
+            "closed form (ik.inverse_kin.)",
             t_closed,
-            np.median(times_closed),
-            np.mean(ok_closed),
-            n_branches,
-            "every branch, FK-checked",
+            ok_closed,
+            int(n_sols.sum()),
+            f"every branch (1-{n_sols.max()} per pose), each FK-checked by Pinocchio",
         ),
+        ("closed form (Robot.ik)", t_method, ok_closed, int(n_sols.sum()), "the same through the Robot method"),
         (
             "Pinocchio DLS on log6",
             t_dls,
-            np.median(times_dls),
-            np.mean(ok_dls),
-            sum(ok_dls),
+            ok_dls,
+            int(sum(ok_dls)),
             f"one branch; iterations median {int(np.median(iters))}, max {int(iters.max())}; "
-            f"{int((restarts > 0).sum())} poses needed restarts",
-        ),
-        (
-            "batch closed form",
-            t_batch,
-            t_batch,
-            res.reachable.mean(),
-            int(res.valid.sum()),
-            f"{m:,} poses, {1 / t_batch:,.0f}/s",
+            f"{int((restarts > 0).sum())} poses needed restarts (max {int(restarts.max())})",
         ),
     ]
-    for name, t, t_med, success, count, note in rows:
-        print(f"{name:<24} {t * 1e6:9.2f} µs {t_med * 1e6:8.2f} µs {success * 100:8.1f}% {count:10d}  {note}")
+    for name, t, success, count, note in rows:
+        print(
+            f"{name:<28} {np.mean(t) * 1e6:9.2f} µs {np.median(t) * 1e6:8.2f} µs {np.mean(success) * 100:8.1f}% "
+            f"{count:10d}  {note}"
+        )
     print(
-        f"speed-up closed form vs DLS: {t_dls / t_closed:.1f}x (mean), "
-        f"{np.median(times_dls) / np.median(times_closed):.1f}x (median); batch vs DLS: {t_dls / t_batch:.0f}x"
+        f"{'batch closed form':<28} {t_batch * 1e6:9.2f} µs {'':>11} {res.reachable.mean() * 100:8.1f}% "
+        f"{int(res.valid.sum()):10d}  {m:,} poses in one call, {1 / t_batch:,.0f} poses/s"
+    )
+    vertical, tilted = slice(0, n // 2), slice(n // 2, n)
+    print(
+        f"speed-up closed form vs DLS: {np.median(t_dls) / np.median(t_closed):.1f}x (median), "
+        f"{np.mean(t_dls) / np.mean(t_closed):.1f}x (mean); Robot.ik: {np.median(t_dls) / np.median(t_method):.1f}x "
+        f"(median); per-pose ratio median {np.median(t_dls / t_closed):.1f}x "
+        f"(vertical quill {np.median(t_dls[vertical] / t_closed[vertical]):.1f}x, "
+        f"tilted {np.median(t_dls[tilted] / t_closed[tilted]):.1f}x); "
+        f"batch vs DLS: {np.mean(t_dls) / t_batch:.0f}x (mean)"
+    )
+    print(
+        f"DLS without restarts (first start converged, {int((restarts == 0).sum())} poses): median "
+        f"{np.median(t_dls[restarts == 0]) * 1e6:.2f} µs, "
+        f"{np.median(t_dls[restarts == 0]) / np.median(t_closed[restarts == 0]):.1f}x the closed form on those poses"
     )

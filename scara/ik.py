@@ -575,14 +575,15 @@ def _candidates_one(flat: list[float], ctx: _ScalarContext) -> list[tuple[float,
     h3 = axis_offset - d
     if not (lo[1] <= phi1 <= up[1] and lo[4] <= h3 <= up[4]):
         return []
-    c1, s1 = cos(phi1), sin(phi1)
+    c1, s1 = (1.0, 0.0) if phi1 == 0.0 else (cos(phi1), sin(phi1))  # exact values at 0
     qx, qy, qz = px - d * ax, py - d * ay, rz - d * az
     c2 = (qx * qx + qy * qy + qz * qz - L1_sq - L2_sq) / two_L1_L2
     c2 = -1.0 if c2 < -1.0 else 1.0 if c2 > 1.0 else c2
     s2 = sqrt(1.0 - c2 * c2)
     if s1 < AXIS_TILT_SWITCH:  # (nearly) vertical tool axis: phi0 from the position, two elbows
-        base, u, v = atan2(qy, qx), L2 * s2, (L1 + L2 * c2) * c1
-        pairs = ((base - atan2(u, v), atan2(s2, c2)), (base - atan2(-u, v), atan2(-s2, c2)))
+        # atan2 is odd in its first argument (IEEE): the elbow branches s2 >= 0 and -s2
+        base, e0, e2 = atan2(qy, qx), atan2(L2 * s2, (L1 + L2 * c2) * c1), atan2(s2, c2)
+        pairs = ((base - e0, e2), (base + e0, -e2))
     else:  # tilted tool axis: phi0 from the axis (accurate to ~1e-16 / sin phi1), one branch
         phi0 = atan2(-ay, -ax)
         c0, s0 = cos(phi0), sin(phi0)
