@@ -419,23 +419,27 @@ def inverse_kinematics(robot, T, tol: float = 1e-9) -> list[np.ndarray]:
     tol = _check_tol(tol)
     T, flat = _as_pose_one(T)
     ctx = _SCALAR_CONTEXT.get(robot) or _scalar_context(robot)
-    target = flat[:12]
-    model, data, fid = ctx.model, ctx.data, ctx.tcp_frame_id
-    # best solution per elbow slot (phi2 >= 0, phi2 < 0): kept if its pose error is below tol and
-    # below that of the slot's previous candidate
-    best_q, best_phi4, best_err = [None, None], [0.0, 0.0], [tol, tol]
+    model, data, fid, target = ctx.model, ctx.data, ctx.tcp_frame_id, flat[:12]
+    # per elbow slot (phi2 >= 0, phi2 < 0): (pose error, q, phi4) of the best candidate below tol
+    best = [None, None]
     for cand in _candidates_one(flat, ctx):  # already within the limits (clipped)
         q = np.array(cand)
         err = _pinocchio_pose_error(model, data, fid, q, target)  # independent check with Pinocchio
-        slot = 1 if cand[2] < 0 else 0
-        if err < best_err[slot]:
-            best_q[slot], best_phi4[slot], best_err[slot] = q, cand[3], err
+        if err < tol:
+            slot = 1 if cand[2] < 0 else 0
+            kept = best[slot]
+            if kept is None or err < kept[0]:
+                best[slot] = (err, q, cand[3])
     solutions = []
-    for q, phi4 in zip(best_q, best_phi4):
-        if q is None:
+    inner_lo, inner_up = ctx.phi4_inner
+    for kept in best:
+        if kept is None:
             continue
+        _, q, phi4 = kept
         solutions.append(q)
-        for end, other in ctx.phi4_ends:  # empty unless phi4 spans a full turn
+        if inner_lo <= phi4 <= inner_up:  # not within LIMIT_SLACK of an end (or not a full turn)
+            continue
+        for end, other in ctx.phi4_ends:
             if abs(phi4 - end) < LIMIT_SLACK:
                 q2 = q.copy()  # phi4 = -180° and +180° are the same pose: return both ends
                 q2[3] = other
@@ -527,6 +531,7 @@ class _ScalarContext(NamedTuple):
     lower_slack: tuple[float, ...]  # lower - LIMIT_SLACK
     upper_slack: tuple[float, ...]  # upper + LIMIT_SLACK
     phi4_ends: tuple[tuple[float, float], ...]  # (end, other end) if phi4 spans a full turn, else ()
+    phi4_inner: tuple[float, float]  # phi4 in this interval is farther than LIMIT_SLACK from both ends
     model: pin.Model
     data: pin.Data
     tcp_frame_id: int
@@ -548,6 +553,7 @@ def _scalar_context(robot) -> _ScalarContext:
             tuple(lo - LIMIT_SLACK for lo in lower),
             tuple(up + LIMIT_SLACK for up in upper),
             ((lower[3], upper[3]), (upper[3], lower[3])) if full_turn else (),
+            (lower[3] + 2 * LIMIT_SLACK, upper[3] - 2 * LIMIT_SLACK) if full_turn else (-math.inf, math.inf),
             robot.model,
             robot.data,
             robot.tcp_frame_id,
