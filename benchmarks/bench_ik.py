@@ -14,8 +14,8 @@ phi1 = 0, the usual SCARA case with two elbow branches; half with a tilted tool 
   one FK per iteration shared by the error and the Jacobian), so the ratio is not flattered;
 * ``batch closed form`` — ``inverse_kinematics_batch`` on many poses at once.
 
-Timing: the solvers alternate pose by pose (the machine may be shared) and each pose is solved
-``repeats`` times; its time is the fastest repeat, for every solver alike. Success: at least one
+Timing: ``repeats`` rounds (the machine may be shared); in each round every solver solves all
+poses in turn; a pose's time is its fastest round, for every solver alike. Success: at least one
 solution within the limits whose pose error is below 1e-9 (closed form; checked again here with
 the DH product, independent of Pinocchio) or ``‖log6‖ < 1e-10`` within the limits and a DH pose
 error below 1e-9 (DLS). Aim (issue 3): ≥ 20× faster per pose, 100 % success.
@@ -83,15 +83,6 @@ class DLS:
         return q, False, total, restarts
 
 
-def _fastest(f, repeats: int):
-    best, out = np.inf, None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = f()
-        best = min(best, time.perf_counter() - t0)
-    return out, best
-
-
 def main(quick: bool = False) -> None:
     robot = load_robot()
     n, repeats = (200, 3) if quick else (1000, 3)
@@ -103,14 +94,23 @@ def main(quick: bool = False) -> None:
     for T in Ts[:5]:  # warm-up (per-robot caches, first calls)
         inverse_kinematics(robot, T), robot.ik(T), dls(T, 0)
 
-    closed, dls_out = [], []
-    t_closed, t_method, t_dls = np.empty(n), np.empty(n), np.empty(n)
-    for i, T in enumerate(Ts):  # alternate the solvers pose by pose
-        sols, t_closed[i] = _fastest(lambda T=T: inverse_kinematics(robot, T), repeats)
-        _, t_method[i] = _fastest(lambda T=T: robot.ik(T), repeats)
-        res, t_dls[i] = _fastest(lambda T=T, i=i: dls(T, i), repeats)
-        closed.append(sols)
-        dls_out.append(res)
+    solvers = {
+        "closed": lambda T, i: inverse_kinematics(robot, T),
+        "method": lambda T, i: robot.ik(T),
+        "dls": dls,
+    }
+    times = {name: np.full(n, np.inf) for name in solvers}
+    results = {}
+    for _ in range(repeats):  # rounds; in each round every solver solves every pose in turn
+        for name, solve in solvers.items():
+            out, t = [], times[name]
+            for i, T in enumerate(Ts):
+                t0 = time.perf_counter()
+                out.append(solve(T, i))
+                t[i] = min(t[i], time.perf_counter() - t0)
+            results[name] = out
+    closed, dls_out = results["closed"], results["dls"]
+    t_closed, t_method, t_dls = times["closed"], times["method"], times["dls"]
 
     def good(q, T) -> bool:
         return robot.within_limits(q) and pose_errors(dh_fk(q), T) < 1e-9
@@ -129,7 +129,7 @@ def main(quick: bool = False) -> None:
 
     print(
         f"{n} random reachable poses ({n // 2} with a vertical quill), the same poses for every solver; "
-        f"time per pose = fastest of {repeats} repeats, solvers alternating pose by pose"
+        f"time per pose = fastest of {repeats} rounds (each round runs every solver on every pose)"
     )
     print(
         f"DLS: start from the middle of the joint ranges, then up to {DLS_RESTARTS} restarts from random joint "

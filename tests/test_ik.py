@@ -184,3 +184,57 @@ def test_inverse_kinematics_needs_parameters():
 
     with pytest.raises(ValueError, match="ScaraParameters"):
         inverse_kinematics(Foreign(), task3_pose())
+
+
+def _perturbed(T, where, size, rng):
+    T = T.copy()
+    if where == "rotation":
+        T[:3, :3] += size * rng.uniform(-1.0, 1.0, (3, 3))
+    elif where.startswith("shear"):  # R (I + S), S symmetric, zero diagonal: one off-diagonal Gram error
+        j, k = int(where[-2]), int(where[-1])
+        S = np.eye(3)
+        S[j, k] = S[k, j] = size * rng.uniform(-1.0, 1.0)
+        T[:3, :3] = T[:3, :3] @ S
+    elif where.startswith("column"):  # one column scaled: one diagonal Gram error only
+        T[:3, int(where[-1])] *= 1.0 + size * rng.uniform(-1.0, 1.0)
+    elif where == "last row":
+        T[3] += size * rng.uniform(-1.0, 1.0, 4)
+    elif where.startswith("last row "):  # one entry; as_transform allows 1e-6 + 1e-5 (relative) at [3, 3]
+        T[3, int(where[-1])] += size * rng.uniform(-1.0, 1.0)
+    elif where == "translation":
+        T[:3, 3] += 1e3 * size * rng.uniform(-1.0, 1.0, 3)
+    else:
+        T[rng.integers(0, 4), rng.integers(0, 4)] = {"nan": np.nan, "inf": np.inf, "-inf": -np.inf}[where]
+    return T
+
+
+@pytest.mark.parametrize(
+    "where",
+    ["rotation", "shear 01", "shear 02", "shear 12", "column 0", "column 1", "column 2", "last row"]
+    + [f"last row {j}" for j in range(4)]
+    + ["translation", "nan", "inf", "-inf"],
+)
+def test_inverse_kinematics_rejects_malformed_exactly_like_as_transform(where):
+    # the single-pose IK validates with a float-level fast path; it must accept and reject the
+    # same poses as scara.validation.as_transform (the reference check), also near its tolerance
+    from scara.validation import as_transform
+
+    rng = np.random.default_rng(11)
+    counts = {True: 0, False: 0}
+    for size in [0.0, 1e-7, 4e-7, 1e-6, 2e-6, 4e-6, 8e-6, 1.6e-5, 3e-5, 1e-4, 1e-3]:
+        for _ in range(8):
+            T = _perturbed(ROBOT.fk(rng.uniform(ROBOT.lower, ROBOT.upper)), where, size, rng)
+            try:
+                as_transform(T)
+                valid = True
+            except ValueError:
+                valid = False
+            try:
+                ROBOT.ik(T)
+                malformed = False
+            except UnreachableError as exc:
+                malformed = str(exc).startswith("malformed pose")
+            assert malformed == (not valid), (where, size, T.tolist())
+            counts[valid] += 1
+    if where not in ("translation", "nan", "inf", "-inf"):
+        assert counts[True] and counts[False]  # both sides of the tolerance were exercised
