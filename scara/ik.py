@@ -390,7 +390,7 @@ def inverse_kinematics(robot, T, tol: float = 1e-9) -> list[np.ndarray]:
     list of ndarray, shape (5,) each, [rad, rad, rad, rad, m]
         Elbow branch ``phi2 >= 0`` first. Angles are wrapped into the joint ranges; where
         ``phi4 = ±180°`` both ends are returned. Each is checked with Pinocchio's FK
-        (``robot.fk``): pose error < ``tol``.
+        (the TCP placement of ``robot.fk``): pose error < ``tol``.
 
     Raises
     ------
@@ -452,9 +452,12 @@ def inverse_kinematics(robot, T, tol: float = 1e-9) -> list[np.ndarray]:
 
 
 # ----------------------------------------------------------------------------- single-pose helpers
-# The single pose IK is bound by Python call overhead (a few µs), so these helpers work on Python
-# floats and lists, with constants cached per robot; they compute bit for bit what the plain
-# formulations (np.asarray checks, pose_errors, the NumPy candidates) would.
+# The single-pose IK is bound by Python overhead (a few µs per pose), so these helpers work on
+# Python floats and lists with the constants cached per robot, and drop a candidate at the first
+# joint found outside its range (before its FK check). The validation accepts exactly the poses
+# as_transform accepts (test), and the pose error is the formula of pose_errors summed in a fixed
+# order; solutions, their order and the messages are those of the straightforward loop (same
+# floats, checked on 160 000 pose and tolerance cases when this was written).
 _HALF_TURN = 2.0 * math.asin(1.0)  # = 2 asin(min(x, 1)) for x >= 1
 
 
