@@ -61,7 +61,8 @@ def section(ctx: DemoContext) -> Section:
     q = sols[0]
     J = robot.jacobian(q)
     jac_table = markdown_table(
-        ["row", *robot.joint_names], [[ROW_NAMES[i], *(f"{v + 0.0:.6f}" for v in J[i])] for i in range(6)]
+        ["row", *robot.joint_names],
+        [[ROW_NAMES[i], *(f"{round(float(v), 9) + 0.0:.6f}" for v in J[i])] for i in range(6)],
     )
     rng = np.random.default_rng(0)
     n = 100 if ctx.fast else 1000
