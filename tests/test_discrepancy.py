@@ -405,3 +405,149 @@ def test_diagnose_rejects_campaign_of_another_robot(campaigns):
     folder, _ = campaigns[None]
     with pytest.raises(CampaignError, match=r"run_000.csv: row 1 \(header\), column 2 'q_cmd_phi0': unknown column"):
         diagnose(folder, robot=panda_robot(), progress=False)
+
+
+# ----------------------------------------------------------------------- link elasticity as an assumed mode
+def _link_models():
+    from scara import load_robot
+    from scara.discrepancy.effects.link_elasticity import link_model
+
+    robot = load_robot()
+    return robot, {j: link_model(robot, j) for j in ("phi0", "phi1", "phi2")}
+
+
+def test_link_model_tubes_and_tip_loads_from_the_spec():
+    robot, models = _link_models()
+    p = robot.params
+    rho = 7750.0 * np.pi / 4 * (0.100**2 - 0.080**2)  # steel tube 0.100/0.080 m [kg/m]
+    area_moment = np.pi / 64 * (0.100**4 - 0.080**4)  # [m^4]
+    for lm in models.values():
+        assert lm.mass_per_length == pytest.approx(rho, rel=1e-12)
+        assert lm.area_moment == pytest.approx(area_moment, rel=1e-12)
+    # tip loads from the spec's table, independently of Pinocchio's subtree inertias
+    assert models["phi2"].length == 0.5 and models["phi1"].length == 0.4
+    assert models["phi2"].tip_mass == pytest.approx(p.quill_mass, rel=1e-12)
+    assert models["phi2"].tip_inertia == pytest.approx(p.quill_inertia[2], rel=1e-9)  # COM on the quill axis
+    assert models["phi1"].tip_mass == pytest.approx(p.elbow_arm.mass + p.quill_mass, rel=1e-12)
+    assert models["phi1"].tip_inertia > 10 * models["phi2"].tip_inertia  # elbow arm + quill about the shoulder
+    from scara.discrepancy.diagnose import joint_kinds
+    from scara.discrepancy.effects import EffectContext
+    from scara.discrepancy.effects.link_elasticity import link_model
+
+    ctx = EffectContext(robot, robot.joint_names, joint_kinds(robot), True, True)
+    assert set(get_effect("link_elasticity").joints(ctx)) <= set(models)  # every candidate joint has a tube
+    assert link_model(robot, "h3") is None
+
+
+def test_link_model_first_mode_round_trip():
+    from scara.elastic import FlexibleLink, fem_beam_frequencies, first_mode
+
+    _, models = _link_models()
+    for joint, lm in models.items():
+        for EI in (300.0, 2.0e4, 6.0e5):  # [N·m²]
+            omega = first_mode(FlexibleLink(lm.length, lm.mass_per_length, EI), lm.tip_mass, lm.tip_inertia).frequency
+            assert lm.bending_stiffness(omega / (2 * np.pi)) == pytest.approx(EI, rel=1e-10), joint
+        f = 6.0
+        EI = lm.bending_stiffness(f)
+        # ω ∝ sqrt(EI) for fixed ρ and tip load: twice the frequency needs four times the stiffness
+        assert lm.bending_stiffness(2 * f) == pytest.approx(4 * EI, rel=1e-10)
+        # an independent eigen-solver (Hermite finite elements) finds the frequency back at the inferred EI
+        fem = fem_beam_frequencies(lm.length, lm.mass_per_length, EI, lm.tip_mass, lm.tip_inertia, elements=40)
+        assert fem[0] / (2 * np.pi) == pytest.approx(f, rel=1e-6), joint
+    with pytest.raises(ValueError, match="frequency_hz must be a finite positive number"):
+        models["phi2"].bending_stiffness(-1.0)
+
+
+@pytest.mark.parametrize("joint", ["phi2", "phi1"])  # Γ/l ≈ 1 (tip mass) and ≈ 0.55 (large tip inertia)
+def test_lumped_mode_is_the_first_assumed_mode_of_a_clamped_link(joint):
+    """The one-mode OneLinkArm (full Lagrange model, hub driven along a prescribed acceleration by a huge hub
+    inertia: a clamped hub) gives a modal coordinate δ₁ whose δ₁/Γ is the lumped effect's deflection."""
+    from scara.discrepancy.effects.link_elasticity import mode_deflection
+    from scara.elastic import OneLinkArm
+
+    _, models = _link_models()
+    lm = models[joint]
+    f, zeta = 6.0, 0.05
+    EI = lm.bending_stiffness(f)
+    arm = OneLinkArm(
+        lm.flexible_link(EI),
+        hub_inertia=1e7,
+        payload_mass=lm.tip_mass,
+        payload_inertia=lm.tip_inertia,
+        nominal_tip_mass=lm.tip_mass,
+        nominal_tip_inertia=lm.tip_inertia,
+        modes=1,
+        normalisation="tip",
+    )
+    M, K = arm.mass_matrix(None), arm.stiffness_matrix()
+    w = 2 * np.pi * f
+    assert K[1, 1] / M[1, 1] == pytest.approx(w**2, rel=1e-9)  # the clamped-hub mode has the fitted frequency
+    gamma = M[0, 1] / M[1, 1]  # [m/rad]
+    assert gamma / lm.length == pytest.approx(lm.participation(EI), rel=1e-9)
+    T = 0.4  # rest-to-rest hub move: one period of a sine acceleration, then rest
+    accel = lambda s: 0.05 * np.sin(2 * np.pi * s / T) * (s < T)  # noqa: E731 [rad/s²]
+    t = np.arange(0.0, 1.5, 1e-3)
+    damping = np.diag([0.0, 2 * zeta * w * M[1, 1]])
+    sim = arm.simulate(t, torque=lambda s, q, v: [M[0, 0] * accel(s)], damping=damping)
+    lumped = mode_deflection(t, accel(t), f, zeta)
+    modal = sim.q[:, 1] / gamma
+    # tolerance 0.1 % of the peak (measured 5e-5: bilinear discretisation at 1 kHz, hub reaction ~M01/M00, θ̇²
+    # terms); a frequency 1 % off or δ₁/l instead of δ₁/Γ on phi1 misses it by far
+    np.testing.assert_allclose(modal, lumped, atol=1e-3 * np.abs(lumped).max())
+    assert np.abs(lumped).max() > 1e-5  # not trivially zero
+
+
+def test_link_elasticity_plausibility_matches_the_generator():
+    from scara.discrepancy.diagnose import joint_kinds
+    from scara.discrepancy.effects import EffectContext
+    from scara.robot import Robot
+
+    robot, models = _link_models()
+    effect = get_effect("link_elasticity")
+    ctx = EffectContext(robot, robot.joint_names, joint_kinds(robot), True, True)
+    ctx.cache["cutoff_hz"] = 25.0
+    rng = np.random.default_rng(0)
+    for joint in effect.joints(ctx):
+        for _ in range(20):  # what the generator draws by default is plausible on every joint
+            assert effect.check_parameters(ctx, joint, effect.default_parameters(robot, joint, rng)) == []
+        for f in (4.0, 10.0):  # the ends of the generator's range
+            assert effect.check_parameters(ctx, joint, {"frequency": f, "damping": 0.05}) == []
+    # inside the frequency bounds [1, 20] Hz but softer than the softest elbow tube with its joint allowance
+    low = effect.check_parameters(ctx, "phi2", {"frequency": 1.2, "damping": 0.05})
+    assert len(low) == 1 and "equivalent EI" in low[0] and "elbow arm" in low[0]
+    assert models["phi2"].bending_stiffness(1.2) < models["phi2"].plausible_bending_stiffness()[0]
+    # stiffer than a 250 GPa shoulder tube (the bounds allow it at a high filter cut-off)
+    ctx.cache["cutoff_hz"] = 50.0
+    high = effect.check_parameters(ctx, "phi1", {"frequency": 30.0, "damping": 0.05})
+    assert len(high) == 1 and "shoulder arm" in high[0]
+    # a robot without the course parameters: no tube is known, only the bounds apply
+    other = Robot(robot.urdf_text, params=None, tcp_frame="tcp")
+    ctx2 = EffectContext(other, other.joint_names, joint_kinds(other), True, True)
+    assert effect.check_parameters(ctx2, "phi2", {"frequency": 1.2, "damping": 0.05}) == []
+    assert effect.derived_quantities(ctx2, "phi2", {"frequency": 5.0, "damping": 0.05}, {"frequency": 0.1}) == {}
+
+
+def test_link_elasticity_report_carries_the_link_stiffness(campaigns, tmp_path):
+    folder, truth = campaigns["link_elasticity"]
+    diag = diagnose(folder, progress=False, effects=["link_elasticity"], simulate_tracking=False)
+    write_report(diag, tmp_path / "out", campaign_path=folder)
+    data = json.loads((tmp_path / "out" / "report.json").read_text())
+    entry = data["effects"][0]
+    assert (entry["name"], entry["joint"]) == ("link_elasticity", truth["joint"])
+    assert set(entry) == {"name", "joint", "parameters", "uncertainty", "derived"}
+    assert set(entry["parameters"]) == {"frequency", "damping"}  # the fitted parameters are unchanged
+    d = entry["derived"]
+    _, models = _link_models()
+    lm = models[truth["joint"]]
+    f, sf = entry["parameters"]["frequency"], entry["uncertainty"]["frequency"]
+    assert d["bending_stiffness"] == pytest.approx(lm.bending_stiffness(f), rel=1e-9)
+    assert d["bending_stiffness_std"] == pytest.approx(2 * d["bending_stiffness"] * sf / f, rel=1e-9)
+    assert d["equivalent_young_modulus"] == pytest.approx(d["bending_stiffness"] / lm.area_moment, rel=1e-12)
+    assert d["tip_stiffness"] == pytest.approx(d["modal_mass"] * (2 * np.pi * f) ** 2, rel=1e-9)
+    # the frequency is within 3 %, so the stiffness (∝ f²) within about 6 % of the truth's
+    assert d["bending_stiffness"] == pytest.approx(lm.bending_stiffness(truth["parameters"]["frequency"]), rel=0.061)
+    lo, hi = d["plausible_bending_stiffness"]
+    assert lo <= d["bending_stiffness"] <= hi and d["units"]["bending_stiffness"] == "N·m²"
+    assert any("derived" in c for c in data["candidates"])
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "equivalent bending stiffness EI" in text and lm.name in text

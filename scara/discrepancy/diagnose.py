@@ -57,6 +57,8 @@ class CandidateResult:
     accepted: bool = False
     reasons: list = field(default_factory=list)
     round: int = 0
+    #: Physical quantities derived from the parameters (e.g. a flexible mode's link stiffness), if any.
+    derived: dict = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -79,6 +81,7 @@ class CandidateResult:
             "accepted": self.accepted,
             "reasons": self.reasons,
             "round": self.round,
+            **({"derived": self.derived} if self.derived else {}),
         }
 
 
@@ -112,10 +115,21 @@ class Diagnosis:
         return ", ".join(e.label for e in self.effects)
 
     def as_json(self) -> dict:
-        """The machine-readable report (the issue's schema plus the evidence)."""
+        """The machine-readable report (the issue's schema plus the evidence).
+
+        An effect entry carries ``"derived"`` (physical quantities with ``*_std`` 1σ and ``"units"``)
+        only when its effect derives some (``link_elasticity`` on the course robot: the equivalent
+        bending stiffness of the link, see :mod:`scara.discrepancy.effects.link_elasticity`).
+        """
         return {
             "effects": [
-                {"name": e.name, "joint": e.joint, "parameters": e.parameters, "uncertainty": e.uncertainty}
+                {
+                    "name": e.name,
+                    "joint": e.joint,
+                    "parameters": e.parameters,
+                    "uncertainty": e.uncertainty,
+                    **({"derived": e.derived} if e.derived else {}),
+                }
                 for e in self.effects
             ],
             "rms_before": self.rms_before,
@@ -326,6 +340,8 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
     held_red = float(1.0 - np.sqrt((ah @ ah) / (bh @ bh))) if bh @ bh > 0 else 0.0
     rel = {n: (sd[n] / abs(params[n]) if params[n] != 0 else float("inf")) for n in effect.primary}
     violations = effect.check_parameters(ctx, joint, params)
+    derive = getattr(effect, "derived_quantities", None)  # optional hook (link_elasticity: EI of the link)
+    derived = derive(ctx, joint, params, sd) if derive is not None else {}
     reasons = []
     if not delta_bic > thresholds.delta_bic:
         reasons.append(f"ΔBIC {delta_bic:.3g} <= {thresholds.delta_bic:g}")
@@ -353,6 +369,7 @@ def fit_candidate(effect, ctx, fit_runs, held_runs, joint, thresholds: Threshold
         signature_score=signature,
         accepted=not reasons,
         reasons=reasons,
+        derived=derived,
     )
 
 

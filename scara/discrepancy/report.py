@@ -141,6 +141,65 @@ def figure_rms_bars(diag):
     return fig
 
 
+def _derived_lines(e) -> list[str]:
+    """Markdown lines for the physical quantities derived from a named effect's parameters (if any)."""
+    d = e.derived
+    if not d:
+        return []
+    units = d.get("units", {})
+    if e.name == "link_elasticity" and "bending_stiffness" in d:
+        lo, hi = d["plausible_bending_stiffness"]
+        flo, fhi = d["plausible_frequency"]
+        e_lo, e_hi = d["young_modulus_range"]
+        return [
+            f"*{e.label} as the first assumed mode of the {d['link']}* (clamped–free Euler–Bernoulli steel tube, "
+            f"l = {_fmt(d['link_length'])} m, ρ = {_fmt(d['mass_per_length'])} kg/m, I = {_fmt(d['area_moment'])} m⁴, "
+            f"tip load {_fmt(d['tip_mass'])} kg and {_fmt(d['tip_inertia'])} kg·m²; scara.elastic.first_mode "
+            "inverted for the fitted frequency):",
+            "",
+            _table(
+                ["quantity", "value ± 1σ", "unit"],
+                [
+                    [
+                        "equivalent bending stiffness EI",
+                        f"{_fmt(d['bending_stiffness'])} ± {_fmt(d['bending_stiffness_std'])}",
+                        "N·m²",
+                    ],
+                    [
+                        "equivalent Young's modulus EI/I",
+                        f"{_fmt(d['equivalent_young_modulus'])} ± {_fmt(d['equivalent_young_modulus_std'])}",
+                        "Pa",
+                    ],
+                    [
+                        "tip stiffness of the mode",
+                        f"{_fmt(d['tip_stiffness'])} ± {_fmt(d['tip_stiffness_std'])}",
+                        "N/m",
+                    ],
+                    ["modal mass (φ(l) = 1)", _fmt(d["modal_mass"]), "kg"],
+                    ["modal participation Γ/l (1: the lumped TCP map is exact)", _fmt(d["modal_participation"]), "-"],
+                    [
+                        f"plausible EI (E {e_lo / 1e9:g}–{e_hi / 1e9:g} GPa, "
+                        f"joint compliance allowance ×{d['joint_compliance_allowance']:g})",
+                        f"{_fmt(lo)} … {_fmt(hi)}",
+                        "N·m²",
+                    ],
+                    ["plausible first-mode frequency", f"{_fmt(flo)} … {_fmt(fhi)}", "Hz"],
+                ],
+            ),
+            "",
+            f"An equivalent EI well below the tube's own ({_fmt(210e9 * d['area_moment'])} N·m² for steel, "
+            "E = 210 GPa) says the compliance sits mostly in the joint (gear, bearing, servo), not in the tube's "
+            "bending; a value outside the plausible range rejects the fit.",
+            "",
+        ]
+    rows = [
+        [k, f"{_fmt(v)}" + (f" ± {_fmt(d[k + '_std'])}" if k + "_std" in d else ""), units.get(k, "")]
+        for k, v in d.items()
+        if isinstance(v, (int, float)) and not k.endswith("_std")
+    ]
+    return [f"*{e.label}, derived quantities:*", "", _table(["quantity", "value ± 1σ", "unit"], rows), ""]
+
+
 def report_markdown(diag, figures: dict, campaign_path=None) -> str:
     """Return the Markdown text of the report (figures given as ``{name: relative path}``)."""
     ctx = diag.context
@@ -182,6 +241,8 @@ def report_markdown(diag, figures: dict, campaign_path=None) -> str:
             if caveat:
                 lines.append(f"*{e.name}:* {caveat}")
         lines.append("")
+        for e in diag.effects:
+            lines += _derived_lines(e)
     else:
         lines += [
             "No candidate passed every test (ΔBIC, F-test, relative standard deviation, physical bounds, "
