@@ -551,3 +551,17 @@ def test_link_elasticity_report_carries_the_link_stiffness(campaigns, tmp_path):
     assert any("derived" in c for c in data["candidates"])
     text = (tmp_path / "out" / "report.md").read_text()
     assert "equivalent bending stiffness EI" in text and lm.name in text
+
+
+def test_diagnose_rejects_a_mode_too_soft_for_its_link(tmp_path):
+    """A 1.2 Hz elbow mode is inside the frequency bounds and fits well, but it would need EI = 159 N·m² (E = 0.05 GPa
+    for the steel tube): below even a 100× joint-compliance allowance on a 10 GPa tube, so it is not named."""
+    params = {"frequency": 1.2, "damping": 0.05}
+    generate_campaign(tmp_path / "c", effect="link_elasticity", joint="phi2", parameters=params, seed=1, **SHORT)
+    diag = diagnose(tmp_path / "c", progress=False, simulate_tracking=False)
+    assert all(e.name != "link_elasticity" for e in diag.effects), diag.summary
+    (cand,) = [c for c in diag.candidates if c.label == "link_elasticity(phi2)" and c.round == 1]
+    assert abs(cand.parameters["frequency"] - 1.2) <= TOLERANCE["frequency"] * 1.2  # the fit itself is right
+    assert cand.heldout_reduction > 0.5 and cand.delta_bic > 100
+    assert [r for r in cand.reasons if "equivalent EI" in r] == cand.reasons  # the only reason: implausible EI
+    assert cand.derived["bending_stiffness"] < cand.derived["plausible_bending_stiffness"][0]

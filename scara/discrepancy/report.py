@@ -189,7 +189,8 @@ def _derived_lines(e) -> list[str]:
             "",
             f"An equivalent EI well below the tube's own ({_fmt(210e9 * d['area_moment'])} N·m² for steel, "
             "E = 210 GPa) says the compliance sits mostly in the joint (gear, bearing, servo), not in the tube's "
-            "bending; a value outside the plausible range rejects the fit.",
+            "bending; a value outside the plausible range rejects the fit. The ± values are propagated from the "
+            "frequency's standard deviation (EI ∝ f²), which is optimistic for serially correlated residuals.",
             "",
         ]
     rows = [

@@ -45,11 +45,14 @@ can only lower it. It must lie in ``[E_min I / A, E_max I]`` with ``I = π (D⁴
 second moment of area, ``E`` in :data:`YOUNG_MODULUS_RANGE` (10–250 GPa) and the joint-compliance
 allowance ``A =`` :data:`JOINT_COMPLIANCE_ALLOWANCE` (100: the joint may be up to 99 times more
 compliant than the tube, as geared joints are; the frequency then drops by up to 10×). For the
-course robot this is ``f ∈ [1.62, 81.0]`` Hz on ``phi2`` and about ``[0.54, 27.6]`` Hz on
-``phi0``/``phi1``; the generator draws 4–10 Hz (:meth:`LinkElasticity.default_parameters`), inside
-every range. A fit outside it is rejected (the reason names the EI and the range). On robots other
-than the course robot (no :class:`~scara.description.ScaraParameters`) no tube is known: no derived
-quantities, only the frequency bounds.
+course robot this is ``f ∈ [1.62, 81.0]`` Hz on ``phi2``, ``[0.55, 27.6]`` Hz on ``phi0`` and
+``[0.54, 26.8]`` Hz on ``phi1``; the generator draws 4–10 Hz
+(:meth:`LinkElasticity.default_parameters`), inside every range (the frequency bounds, 1 Hz to 0.8 ×
+the filter cut-off, usually bite first). A fit outside it is rejected (the reason names the EI and
+the range): e.g. a 1.2 Hz elbow mode would need ``EI ≈ 159 N·m²``. On robots other than the course
+robot (no :class:`~scara.description.ScaraParameters`) no tube is known: no derived quantities, only
+the frequency bounds. The derived standard deviations inherit the fit's, which are optimistic
+(serially correlated residuals, see :mod:`scara.discrepancy.diagnose`).
 """
 
 from __future__ import annotations
