@@ -26,8 +26,20 @@ def test_direct_dependencies_are_pinned_as_in_the_lock():
     for dep in deps:
         name, version = dep.split("==")
         assert lock.get(name.lower()) == version, f"{name}: pyproject {version}, lock {lock.get(name.lower())}"
-    for required in ("pin", "example-robot-data", "yourdfpy", "ruckig", "meshcat", "numpy", "scipy", "sympy",
-                     "matplotlib", "jupyter", "pytest", "hypothesis"):
+    for required in (
+        "pin",
+        "example-robot-data",
+        "yourdfpy",
+        "ruckig",
+        "meshcat",
+        "numpy",
+        "scipy",
+        "sympy",
+        "matplotlib",
+        "jupyter",
+        "pytest",
+        "hypothesis",
+    ):
         assert required in lock, f"{required} missing from requirements.lock"
 
 
