@@ -224,11 +224,33 @@ def phi2_collision_limit(robot, phi1: float = 0.0, h3: float | None = None, tol:
 
 
 # ------------------------------------------------------------------------------ plots
+def _quill_axis_radii(robot) -> tuple[float, float]:
+    """Return ``(r_min, r_max)`` [m]: distance of the quill axis from the column axis over the phi2 limits.
+
+    For a vertical quill (``phi1 = 0``) the quill axis (and the TCP on it) is at
+    ``r(phi2) = sqrt(L1² + L2² + 2 L1 L2 cos phi2)`` from the column axis, whatever ``phi0``,
+    ``phi4`` and ``h3``; ``r`` falls monotonically with ``|phi2|`` on ``[0, π]``, so the extremes
+    are at the end of the phi2 range nearest to ``±π`` (inner) and nearest to 0 (outer).
+    """
+    g = ArmGeometry.from_params(robot.params)
+    lo, up = float(robot.lower[2]), float(robot.upper[2])
+    # |phi2| on [lo, up] (assumed within [-π, π]): largest at an end, smallest 0 if the range contains 0
+    a_max = max(abs(lo), abs(up))
+    a_min = 0.0 if lo <= 0.0 <= up else min(abs(lo), abs(up))
+
+    def radius(phi2: float) -> float:
+        return float(np.sqrt(g.L1**2 + g.L2**2 + 2.0 * g.L1 * g.L2 * np.cos(phi2)))
+
+    return radius(a_max), radius(a_min)
+
+
 def plot_workspace(robot, samples: WorkspaceSamples, fig=None, bins: int = 300, lowest=None):
     """Plot the TCP reach in the x0–z0, x0–y0 and y0–z0 planes (projections of the samples).
 
     Shows the sample density, the floor (z = 0), the socket and the column, the phi0 limit rays
-    (x0–y0) and, if given, the lowest TCP point ``lowest = (z_min, q)``. Returns the figure.
+    and the inner and outer reach circles of the quill axis for a vertical quill over the phi2
+    limits (x0–y0, :func:`_quill_axis_radii`) and, if given, the lowest TCP point
+    ``lowest = (z_min, q)``. Returns the figure.
     """
     import matplotlib.pyplot as plt
     from matplotlib.colors import LogNorm
@@ -256,6 +278,12 @@ def plot_workspace(robot, samples: WorkspaceSamples, fig=None, bins: int = 300, 
                 # phi0 = 0 points the arm along +x0 (home TCP at x0 = 0.9 m)
                 ax.plot([0, 1.2 * np.cos(lim)], [0, 1.2 * np.sin(lim)], "r--", lw=1)
             ax.plot([], [], "r--", label=f"phi0 limits ±{np.degrees(robot.upper[0]):.0f}°")
+            r_in, r_out = _quill_axis_radii(robot)
+            phi2_max = np.degrees(max(abs(robot.lower[2]), abs(robot.upper[2])))
+            for r, style, what in ((r_out, "-", "outer"), (r_in, ":", f"inner (|phi2| = {phi2_max:.0f}°)")):
+                ax.add_patch(Circle((0, 0), r, fill=False, ec="tab:orange", ls=style, lw=1.5, zorder=3))
+                label = f"vertical quill axis, {what}: r = {r * 1e3:.1f} mm"
+                ax.plot([], [], color="tab:orange", ls=style, lw=1.5, label=label)
         ax.set_xlabel(f"{xi} [m]")
         ax.set_ylabel(f"{xj} [m]")
         ax.set_aspect("equal")
