@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 #: Colour of the drawn TCP path (RGB hex) and the frame rate of exported animations [1/s].
-TCP_PATH_COLOR = 0xD62728
+TCP_PATH_COLOR = 0xD62AD0  # magenta: no material of the robot has this colour (the gripper is red)
 DEFAULT_FPS = 30.0
 
 # MeshCat's server, with its web server bound to 127.0.0.1 (tornado's listen() defaults to all interfaces).
@@ -249,7 +249,7 @@ def animation_html(robot, motion=None, fps: float = DEFAULT_FPS, tcp_path: bool 
     fps : float
         Key frames per second of the exported animation.
     tcp_path : bool
-        Draw the TCP path of the motion as a red polyline (green dot: start).
+        Draw the TCP path of the motion as a magenta polyline with dots (green dot: start).
     """
     viz = start_viewer(robot)
     try:

@@ -29,6 +29,18 @@ class Line:
         return HOME + s * (GOAL - HOME), np.tile((GOAL - HOME) / self.duration, (len(s), 1)), np.zeros((len(s), 5))
 
 
+class Sweep(Line):
+    """A base rotation with the arm stretched out: a long TCP arc that the robot cannot hide."""
+
+    start = np.array([-0.9, 0.0, 0.3, 0.0, 0.9])
+    goal = np.array([0.9, 0.0, 0.3, 0.0, 0.9])
+
+    def sample(self, t):
+        s = np.clip(np.atleast_1d(t) / self.duration, 0, 1)[:, None]
+        v = np.tile((self.goal - self.start) / self.duration, (len(s), 1))
+        return self.start + s * (self.goal - self.start), v, np.zeros((len(s), 5))
+
+
 @pytest.fixture(scope="module")
 def robot():
     return scara.load_robot()
@@ -162,16 +174,20 @@ def _screenshot(html_path: Path, png_path: Path) -> np.ndarray:
 
 
 def _robot_pixels(image: np.ndarray) -> dict[str, int]:
-    """Count pixels of the robot's orange arm material (0.95, 0.55, 0.15) and the red TCP path (shaded)."""
+    """Count pixels of the robot's orange arm material (0.95, 0.55, 0.15) and of the magenta TCP path (unlit).
+
+    The path's colour appears nowhere on the robot (the gripper is red), so its count does not depend on
+    which frame of the animation the screenshot catches.
+    """
     r, g, b = image[..., 0], image[..., 1], image[..., 2]
     orange = (r > 150) & (r - b > 90) & (g > 0.3 * r) & (g < 0.8 * r)
-    red = (r > 120) & (g < 90) & (b < 90)
-    return {"orange": int(orange.sum()), "red": int(red.sum())}
+    magenta = (r > 150) & (b > 150) & (g < 110)
+    return {"orange": int(orange.sum()), "path": int(magenta.sum())}
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed (.ci/run installs Debian's chromium)")
 def test_animation_html_draws_the_robot_in_headless_chromium(robot, tmp_path):
-    result = scara.simulate(robot, Line())
+    result = scara.simulate(robot, Sweep())
     html = viewer.export_animation_html(robot, result, tmp_path / "move.html", fps=20)
     pixels = _robot_pixels(_screenshot(html, tmp_path / "move.png"))
     # negative controls: the same page without the robot (and path), and the same motion without the path
@@ -180,10 +196,11 @@ def test_animation_html_draws_the_robot_in_headless_chromium(robot, tmp_path):
     blank = _robot_pixels(_screenshot(empty, tmp_path / "empty.png"))
     no_path = viewer.export_animation_html(robot, result, tmp_path / "no_path.html", fps=20, tcp_path=False)
     without_path = _robot_pixels(_screenshot(no_path, tmp_path / "no_path.png"))
-    # (only the small axes triad at the origin has a few reddish pixels)
-    assert blank["orange"] < 100 and blank["red"] < 100, blank
+    # (only the small axes triad at the origin has a few orange-ish pixels)
+    assert blank["orange"] < 100 and blank["path"] < 20, blank
     assert pixels["orange"] > max(500, 10 * blank["orange"]), f"robot not drawn: {pixels} (see {tmp_path})"
-    assert pixels["red"] > without_path["red"] + 30, f"TCP path not drawn: {pixels} vs no path {without_path}"
+    assert without_path["path"] < 20, f"magenta pixels without a path: {without_path}"
+    assert pixels["path"] > 100, f"TCP path not drawn: {pixels} vs no path {without_path} (see {tmp_path})"
 
 
 def _empty_scene_html(robot) -> str:
