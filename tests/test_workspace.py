@@ -109,3 +109,19 @@ def test_plot_workspace_three_planes():
         "TCP reach, x0–y0 plane",
         "TCP reach, y0–z0 plane",
     ]
+
+
+def test_quill_axis_radii_bound_the_sampled_vertical_quill_workspace():
+    """Reach circles drawn in the floor plan: closed form vs Pinocchio FK over the elbow range."""
+    from scara.workspace import _quill_axis_radii
+
+    robot = load_robot()
+    r_min, r_max = _quill_axis_radii(robot)
+    rng = np.random.default_rng(7)
+    qs = rng.uniform(robot.lower, robot.upper, size=(400, 5))
+    qs[:, 1] = 0.0  # vertical quill
+    qs[:50, 2] = rng.choice([robot.lower[2], robot.upper[2], 0.0], size=50)  # include the extremes
+    radii = np.array([np.hypot(*robot.fk(q)[:2, 3]) for q in qs])
+    assert radii.min() >= r_min - 1e-12 and radii.max() <= r_max + 1e-12
+    np.testing.assert_allclose([radii.min(), radii.max()], [r_min, r_max], atol=1e-9)
+    assert r_max == pytest.approx(0.9) and r_min == pytest.approx(0.126795, abs=1e-6)
