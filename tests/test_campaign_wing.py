@@ -177,11 +177,16 @@ def test_negative_seed_names_seed(tmp_path, capsys, command):
     assert not (tmp_path / "c").exists()
 
 
+#: Ctrl-C in a terminal: what Python sets at start-up unless it inherits SIGINT ignored, as every process
+#: started in the background by a shell without job control does (``cd x && (nohup make test &)``)
+_CTRL_C_ARMED = "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+
+
 def test_ctrl_c_in_the_first_seconds_of_diagnose_is_one_line_and_exit_130(tmp_path):
     folder = tmp_path / "c"
     generate_campaign(folder, seed=3, **TINY)
     driver = (
-        "import sys, scara.cli; print('ready', flush=True); "
+        f"{_CTRL_C_ARMED}import sys, scara.cli; print('ready', flush=True); "
         f"sys.exit(scara.cli.main(['diagnose', {str(folder)!r}, '--out', {str(tmp_path / 'r')!r}, '--no-progress']))"
     )
     env = {**os.environ, "MPLBACKEND": "Agg"}
@@ -218,7 +223,8 @@ def test_ctrl_c_that_a_library_turns_into_another_exception_is_still_an_interrup
         "parser": "scara.cli._add_optional_commands = interrupted\n",
     }[where]
     driver = (
-        "import os, signal, sys, time, scara.cli, scara.cli_data\n"
+        _CTRL_C_ARMED
+        + "import os, signal, sys, time, scara.cli, scara.cli_data\n"
         + interrupted
         + hook
         + "sys.exit(scara.cli.main(['data', 'fetch', 'panda']))\n"
