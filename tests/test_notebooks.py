@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import resource
 import time
 from pathlib import Path
@@ -56,11 +57,12 @@ def _exit_status(km) -> str:
 
     process = getattr(km.provisioner, "process", None) if km.provisioner else None
     code = process.poll() if process is not None else None
+    pid = f"pid {process.pid}, " if process is not None else ""
     if code is None:
-        return "exit status unknown"
-    if code < 0:
-        return f"killed by {signal.Signals(-code).name}"
-    return f"exit status {code}"
+        return f"{pid}exit status unknown"
+    if code < 0:  # who sent it: the signal audit at the end of the run names the sender (tests/signal_audit.py)
+        return f"{pid}killed by {signal.Signals(-code).name}; the run's signal audit names a sender from elsewhere"
+    return f"{pid}exit status {code}"
 
 
 STARTUP_TIMEOUT = 300  # [s] until the kernel answers kernel_info (nbclient's default 60 s is tight under load)
@@ -170,7 +172,9 @@ def test_dead_kernel_explains_itself(tmp_path):
     with pytest.raises(pytest.fail.Exception) as failure:
         run_notebook(nb, tmp_path, tmp_path, dict(os.environ))
     message = str(failure.value)
-    assert "dying.ipynb: the kernel died (killed by SIGKILL)" in message, message
+    assert re.search(r"dying.ipynb: the kernel died \(pid \d+, killed by SIGKILL; the run's signal audit", message), (
+        message
+    )
     assert "last words of the kernel" in message, message
     assert sorted(p.name for p in (tmp_path / "jupyter_runtime").iterdir()) <= ["kernel.json"]
 
@@ -187,5 +191,5 @@ def test_crashed_kernel_shows_where_it_crashed(tmp_path):
     with pytest.raises(pytest.fail.Exception) as failure:
         run_notebook(nb, tmp_path, tmp_path, dict(os.environ))
     message = str(failure.value)
-    assert "crashing.ipynb: the kernel died (killed by SIGSEGV)" in message, message
+    assert re.search(r"crashing.ipynb: the kernel died \(pid \d+, killed by SIGSEGV", message), message
     assert "Fatal Python error: Segmentation fault" in message and "read_null" in message, message
