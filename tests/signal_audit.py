@@ -201,13 +201,14 @@ class SignalLedger:
         if not (target.in_run or sender.in_run):
             return
         name = signal.Signals(sig).name
-        if sender.pid == target.pid or (target.in_run and self._is_ancestor(sender, target)):
+        oom = target.pid in self._oom  # never allowed, even when the victim's own allocation set it off
+        if not oom and (sender.pid == target.pid or (target.in_run and self._is_ancestor(sender, target))):
             self.signals += 1
             if sender.pid == target.pid:
                 self.self_signals[name] = self.self_signals.get(name, 0) + 1
             return
         expected = EXPECTED_MARK in target.name
-        self.findings.append(Finding(ts - (self._t0 or ts), name, sender, target, target.pid in self._oom, expected))
+        self.findings.append(Finding(ts - (self._t0 or ts), name, sender, target, oom, expected))
 
     # -- the report ------------------------------------------------------------------------------------
     def summary(self) -> list[str]:

@@ -129,6 +129,10 @@ def test_the_oom_killer_is_named():
     t.kill(201, 101)  # sent in the context of the task whose allocation failed
     (finding,) = t.ledger.findings
     assert finding.oom and "the OOM killer" in finding.describe()
+    t.spawn(ROOT, 301)
+    t.oom(301)
+    t.kill(301, 301)  # the victim's own allocation set it off: still the OOM killer, not a self-signal
+    assert len(t.ledger.findings) == 2 and t.ledger.findings[1].oom and not t.ledger.self_signals
 
 
 def test_a_thread_of_an_outside_process_resolves_to_its_process():
