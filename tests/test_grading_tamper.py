@@ -427,6 +427,43 @@ def test_time_limit_counts_the_childs_cpu_not_the_wall_clock(tmp_path):
     assert all("within the time limit (2 s of CPU)" in t["output"] for t in result["tests"]), result["tests"]
 
 
+def test_a_kill_counts_as_the_cpu_limit_when_the_child_used_most_of_it():
+    """The kernel's kill at the limit follows a tick-sampled count that can run ahead of wait4's precise
+    reading on a loaded machine (below 4.75 s under a 5 s limit); an early kill or another ending is not it."""
+    import signal
+
+    from scara.grading import walls
+
+    assert walls.over_cpu_limit(5.0, -signal.SIGKILL, 4.6)
+    assert walls.over_cpu_limit(5.0, -signal.SIGKILL, 5.01) and walls.over_cpu_limit(5.0, -signal.SIGXCPU, 4.0)
+    assert not walls.over_cpu_limit(5.0, -signal.SIGKILL, 1.0)  # killed early: the OOM killer, a self-kill
+    assert not walls.over_cpu_limit(5.0, 0, 5.0) and not walls.over_cpu_limit(5.0, -signal.SIGSEGV, 5.0)
+    assert walls.over_cpu_limit(0.5, -signal.SIGKILL, 0.8)  # the limit counts in whole seconds
+
+
+def test_rlimits_are_lowered_soft_and_hard_alike():
+    """In a forked child (the limits are lowered for good): the CPU limit rounded up to whole seconds, soft
+    and hard equal (so the kernel's SIGKILL, which a PID namespace's init cannot ignore, ends the child)."""
+    import resource
+
+    from scara.grading import walls
+
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            walls.apply_rlimits(2**31, 2.5, 2**20, 64)
+            names = ("RLIMIT_CPU", "RLIMIT_AS", "RLIMIT_NOFILE")
+            os.write(write, repr([resource.getrlimit(getattr(resource, n)) for n in names]).encode())
+        finally:
+            os._exit(0)
+    os.close(write)
+    with os.fdopen(read) as f:
+        limits = ast.literal_eval(f.read())
+    os.waitpid(pid, 0)
+    assert limits == [(3, 3), (2**31, 2**31), (256, 256)], limits
+
+
 def test_a_file_that_only_waits_is_stopped_at_the_wall_clock_backstop(tmp_path, monkeypatch):
     from scara.grading import walls
 

@@ -352,12 +352,22 @@ def wall_limit(time_limit: float) -> float:
     return WALL_PER_CPU * float(time_limit) + WALL_SLACK
 
 
+#: The share of its CPU limit a SIGKILLed child must have used for the kill to count as the limit's.
+CPU_KILL_SHARE = 0.75
+
+
 def over_cpu_limit(time_limit: float, status: int, cpu: float) -> bool:
     """Whether a child that ended with exit ``status`` after ``cpu`` seconds was stopped by its CPU limit.
 
-    The kernel sends SIGKILL (soft and hard limit are equal) the tick the CPU time reaches the limit.
+    The kernel sends SIGKILL (soft and hard limit are equal) the tick its CPU count (the tick-sampled user +
+    system time) reaches the limit; ``cpu`` is ``wait4``'s reading (the scheduler's precise time), which is
+    less at that moment, the more so the busier the machine. Measured for an endless loop under a 5 s limit:
+    4.87-4.92 s on a quiet machine, down to 4.78 s beside two running test suites, and below 4.75 s (the old
+    margin of 0.25 s) in the suites' own runs. So a SIGKILL that the monitor did not send counts as the CPU
+    limit's once the child used :data:`CPU_KILL_SHARE` of it. (A soft limit below the hard one would not tell
+    more: its SIGXCPU is ignored by the child, the init of its PID namespace.)
     """
-    return status in (-signal.SIGKILL, -signal.SIGXCPU) and cpu >= cpu_limit(time_limit) - 0.25
+    return status in (-signal.SIGKILL, -signal.SIGXCPU) and cpu >= CPU_KILL_SHARE * cpu_limit(time_limit)
 
 
 def apply_rlimits(memory: int, cpu_seconds: float, file_bytes: int, nproc: int, nofile: int = 256) -> dict:
