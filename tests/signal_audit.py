@@ -33,6 +33,7 @@ import select
 import signal
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -98,8 +99,8 @@ class SignalLedger:
     """
 
     root: int
-    resolve: object = None
-    cmdline: object = None  # pid -> its command line now (None if gone): names a process that exec'd
+    resolve: Callable[[int], tuple[int, str] | None] | None = None
+    cmdline: Callable[[int], str | None] | None = None  # names a process that exec'd (None: it has ended)
     procs: dict[int, Process] = field(default_factory=dict)
     tgid: dict[int, int] = field(default_factory=dict)
     findings: list[Finding] = field(default_factory=list)
@@ -119,7 +120,7 @@ class SignalLedger:
     def _process_of(self, tid: int) -> Process | None:
         if tid in self.tgid:
             return self.procs.get(self.tgid[tid])
-        found = self.resolve(tid) if callable(self.resolve) else None
+        found = self.resolve(tid) if self.resolve is not None else None
         if found is None:
             return None
         tgid, name = found
@@ -159,7 +160,7 @@ class SignalLedger:
             if e:
                 p = self._process_of(int(e[2]))
                 if p is not None:
-                    p.name = (self.cmdline(p.pid) if callable(self.cmdline) else None) or e[1]
+                    p.name = (self.cmdline(p.pid) if self.cmdline is not None else None) or e[1]
         elif event == "signal_generate":
             self._signal(ts, tid, rest)
         elif event == "mark_victim":
