@@ -106,7 +106,6 @@ class SignalLedger:
     findings: list[Finding] = field(default_factory=list)
     signals: int = 0  # fatal signals to the run's processes that were allowed
     self_signals: dict[str, int] = field(default_factory=dict)  # of those, sent by the target to itself
-    lines: int = 0
     unparsed: int = 0
     lost: int = 0  # events the ring buffer dropped: then the tree has gaps and findings may be wrong
     _oom: set[int] = field(default_factory=set)
@@ -130,14 +129,13 @@ class SignalLedger:
         return self.procs[tgid]
 
     def _is_ancestor(self, older: Process, younger: Process) -> bool:
-        seen, p = 0, younger
-        while p.creator is not None and seen < 10_000:
+        p = younger
+        for _ in range(10_000):  # creation never loops; the bound only guards against a corrupt record
+            if p is None or p.creator is None:
+                return False
             if p.creator == older.pid:
                 return True
             p = self.procs.get(p.creator)
-            if p is None:
-                return False
-            seen += 1
         return False
 
     # -- the events ------------------------------------------------------------------------------------
@@ -149,7 +147,6 @@ class SignalLedger:
         if not m:
             self.unparsed += 1
             return
-        self.lines += 1
         ts, tid, event, rest = float(m["ts"]), int(m["tid"]), m["event"], m["rest"]
         if self._t0 is None:
             self._t0 = ts

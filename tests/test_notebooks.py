@@ -60,7 +60,7 @@ def _exit_status(km) -> str:
     pid = f"pid {process.pid}, " if process is not None else ""
     if code is None:
         return f"{pid}exit status unknown"
-    if code < 0:  # who sent it: the signal audit at the end of the run names the sender (tests/signal_audit.py)
+    if code < 0:  # tests/signal_audit.py
         return f"{pid}killed by {signal.Signals(-code).name}; the run's signal audit names a sender from elsewhere"
     return f"{pid}exit status {code}"
 
